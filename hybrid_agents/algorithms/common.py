@@ -1,0 +1,63 @@
+"""What every algorithm shares: its hyperparameters and the interface the loops call."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import torch
+
+from hybrid_agents.buffer import ReplayBufferSamples
+from hybrid_agents.spaces import HybridActionSpec
+
+
+@dataclass
+class AlgorithmConfig:
+    """Hyperparameters of the TD3 family (defaults: TD3's paper values)."""
+
+    gamma: float = 0.99
+    """Discount factor."""
+    tau: float = 0.005
+    """Polyak factor of the target networks (target <- (1 - tau) target + tau online)."""
+    actor_lr: float = 3e-4
+    """Adam learning rate of the actor."""
+    critic_lr: float = 3e-4
+    """Adam learning rate of the critics."""
+    hidden_sizes: tuple[int, ...] = (256, 256)
+    """Hidden layer widths of the actor trunk and of each critic."""
+    policy_delay: int = 2
+    """Critic updates per actor (and target) update; ddpg fixes it to 1."""
+    target_noise: float = 0.2
+    """Std of the target smoothing noise on a_c' (in [-1, 1] units); ddpg fixes it to 0."""
+    target_noise_clip: float = 0.5
+    """The smoothing noise is clipped to +-this."""
+    exploration_noise: float = 0.1
+    """Std of the Gaussian noise added to a_c while collecting (in [-1, 1] units)."""
+    discrete_epsilon: float = 0.05
+    """Epsilon floor of the exploration over modes: a_d ~ (1 - eps) pi_d + eps uniform."""
+    mask_inactive_parameters: bool = True
+    """Per-mode blocks only: the critic sees only the parameters of the mode taken."""
+
+
+class Algorithm(Protocol):
+    """The interface of one algorithm file; the off-policy loop needs nothing else."""
+
+    name: str
+
+    def __init__(self, obs_dim: int, spec: HybridActionSpec, config: AlgorithmConfig, device: torch.device, seed: int) -> None: ...
+
+    def act(self, obs: torch.Tensor, deterministic: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+        """Normalised observations [N, D] -> (a_d [N] int64, a_c [N, C] in [-1, 1])."""
+        ...
+
+    def update(self, batch: ReplayBufferSamples) -> dict[str, float]:
+        """One gradient step on a normalised batch; returns namespaced statistics."""
+        ...
+
+    def predict_q(self, obs: torch.Tensor, a_c: torch.Tensor, a_d: torch.Tensor) -> torch.Tensor:
+        """Critic estimates [E, N] of given pairs (for the estimation bias)."""
+        ...
+
+    def state_dict(self) -> dict[str, Any]: ...
+
+    def load_state_dict(self, state: dict[str, Any]) -> None: ...

@@ -1,0 +1,156 @@
+"""Hybrid TD3: TD3 with the paper's weighted clipped Q-learning target.
+
+Critic target (paper Eq. "weighted clipped target"):
+    y = r + gamma (1 - terminated) sum_k pi_d'(k|s') min_i Q_i'(s', a_c', k),
+    a_c' = clip(mu'(s') + clip(N(0, sigma^2), -c, c), -1, 1)
+where pi_d' and mu' come from the target actor; the smoothing noise touches a_c only.
+Actor loss (paper Eq. "actor loss"):
+    L = -E_s[ sum_k pi_d(k|s) min_i Q_i(s, mu(s), k) ].
+As in TD3, the actor and the targets are updated every `policy_delay` critic updates.
+
+Variants override `target_value` and `actor_loss` (and the class attributes); the rest of
+this file (optimisers, delays, Polyak averaging, checkpoints) is shared by them.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import replace
+from typing import Any, ClassVar
+
+import torch
+from torch.nn import functional as F
+
+from hybrid_agents.algorithms.common import AlgorithmConfig
+from hybrid_agents.buffer import ReplayBufferSamples
+from hybrid_agents.networks import CriticEnsemble, HybridActor
+from hybrid_agents.spaces import HybridActionSpec
+
+
+class HybridTD3:
+    """Twin critics, a softmax-over-modes + tanh actor, and the weighted clipped target."""
+
+    name: ClassVar[str] = "hybrid_td3"
+    num_critics: ClassVar[int] = 2
+    fixed_hyperparameters: ClassVar[dict[str, Any]] = {}
+    """Config fields a variant pins, whatever the command line says (DDPG: no delay)."""
+
+    def __init__(self, obs_dim: int, spec: HybridActionSpec, config: AlgorithmConfig, device: torch.device | str = "cpu", seed: int = 0) -> None:
+        self.config = replace(config, **self.fixed_hyperparameters)
+        self.spec, self.device = spec, torch.device(device)
+        self.generator = torch.Generator(self.device)
+        self.generator.manual_seed(seed)
+        # Initialise the networks from the seed, independently of the global torch RNG.
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(seed)
+            k, c, hidden = spec.num_modes, spec.continuous_dim, self.config.hidden_sizes
+            mask = torch.as_tensor(spec.mode_mask()) if self.config.mask_inactive_parameters else None
+            self.actor = HybridActor(obs_dim, k, c, hidden).to(self.device)
+            self.critic = CriticEnsemble(obs_dim, k, c, hidden, self.num_critics, mask).to(self.device)
+        self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=self.config.actor_lr)
+        self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=self.config.critic_lr)
+        self.num_updates = 0
+
+    # -- acting ---------------------------------------------------------------------------
+
+    @torch.no_grad()
+    def act(self, obs: torch.Tensor, deterministic: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+        """Deterministic: (argmax pi_d, mu). Exploring: a_d ~ pi_d with an epsilon floor, a_c + N(0, sigma^2)."""
+        logits, a_c = self.actor(obs)
+        if deterministic:
+            return logits.argmax(-1), a_c
+        eps = self.config.discrete_epsilon
+        probs = (1.0 - eps) * F.softmax(logits, -1) + eps / self.spec.num_modes
+        a_d = torch.multinomial(probs, 1, generator=self.generator).squeeze(-1)
+        noise = self._randn(a_c.shape) * self.config.exploration_noise
+        return a_d, (a_c + noise).clamp(-1.0, 1.0)
+
+    @torch.no_grad()
+    def predict_q(self, obs: torch.Tensor, a_c: torch.Tensor, a_d: torch.Tensor) -> torch.Tensor:
+        return self.critic(obs, a_c, a_d)
+
+    def _randn(self, shape: torch.Size) -> torch.Tensor:
+        return torch.randn(shape, generator=self.generator, device=self.device)
+
+    # -- the two formulas a variant changes -----------------------------------------------
+
+    def target_policy(self, next_obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(pi_d'(.|s') [B, K], smoothed a_c' [B, C]); the noise is added to a_c only."""
+        logits, a_c = self.actor_target(next_obs)
+        clip = self.config.target_noise_clip
+        noise = (self._randn(a_c.shape) * self.config.target_noise).clamp(-clip, clip)
+        return F.softmax(logits, -1), (a_c + noise).clamp(-1.0, 1.0)
+
+    def target_value(self, next_obs: torch.Tensor) -> torch.Tensor:
+        """sum_k pi_d'(k|s') min_i Q_i'(s', a_c', k): [B]."""
+        probs, a_c = self.target_policy(next_obs)
+        q_min = self.critic_target.all_modes(next_obs, a_c).min(0).values
+        return (probs * q_min).sum(-1)
+
+    def actor_loss(self, obs: torch.Tensor) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """-E[sum_k pi_d(k|s) min_i Q_i(s, mu(s), k)] and statistics of pi_d."""
+        logits, a_c = self.actor(obs)
+        probs = F.softmax(logits, -1)
+        q_min = self.critic.all_modes(obs, a_c).min(0).values
+        entropy = -(probs * F.log_softmax(logits, -1)).sum(-1).mean()
+        return -(probs * q_min).sum(-1).mean(), {"losses/discrete_entropy": entropy}
+
+    # -- learning -------------------------------------------------------------------------
+
+    def critic_target_values(self, batch: ReplayBufferSamples) -> torch.Tensor:
+        """y = r + gamma (1 - terminated) V'(s'); truncations were stored as not terminated."""
+        with torch.no_grad():
+            return batch.rewards + self.config.gamma * (1.0 - batch.terminations) * self.target_value(batch.next_observations)
+
+    def update(self, batch: ReplayBufferSamples) -> dict[str, float]:
+        y = self.critic_target_values(batch)
+        q = self.critic(batch.observations, batch.actions_continuous, batch.actions_discrete)
+        critic_loss = ((q - y) ** 2).mean(1).sum()  # sum over critics of each critic's MSE
+        self.critic_optimizer.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self.critic_optimizer.step()
+        self.num_updates += 1
+        stats = {"losses/critic_loss": critic_loss, "losses/q_mean": q.mean(), "losses/target_mean": y.mean()}
+
+        if self.num_updates % self.config.policy_delay == 0:
+            self.critic.requires_grad_(False)  # the actor step must not spend time on critic grads
+            actor_loss, actor_stats = self.actor_loss(batch.observations)
+            self.actor_optimizer.zero_grad(set_to_none=True)
+            actor_loss.backward()
+            self.actor_optimizer.step()
+            self.critic.requires_grad_(True)
+            self._polyak_update()
+            stats.update({"losses/actor_loss": actor_loss, **actor_stats})
+        return {name: float(value.detach()) for name, value in stats.items()}
+
+    @torch.no_grad()
+    def _polyak_update(self) -> None:
+        for online, target in ((self.actor, self.actor_target), (self.critic, self.critic_target)):
+            torch._foreach_lerp_(list(target.parameters()), list(online.parameters()), self.config.tau)
+
+    def compile(self) -> None:
+        """torch.compile the network forwards; parameter names (and checkpoints) stay the same."""
+        for net in (self.actor, self.critic, self.actor_target, self.critic_target):
+            net.forward = torch.compile(net.forward)
+
+    # -- checkpoints ----------------------------------------------------------------------
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "actor": self.actor.state_dict(),
+            "critic": self.critic.state_dict(),
+            "actor_target": self.actor_target.state_dict(),
+            "critic_target": self.critic_target.state_dict(),
+            "actor_optimizer": self.actor_optimizer.state_dict(),
+            "critic_optimizer": self.critic_optimizer.state_dict(),
+            "generator": self.generator.get_state(),
+            "num_updates": self.num_updates,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        for name in ("actor", "critic", "actor_target", "critic_target", "actor_optimizer", "critic_optimizer"):
+            getattr(self, name).load_state_dict(state[name])
+        self.generator.set_state(state["generator"].cpu())
+        self.num_updates = int(state["num_updates"])

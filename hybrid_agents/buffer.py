@@ -1,0 +1,97 @@
+"""Replay buffer on the training device, filled with batches from vector envs.
+
+Each row is (s, a_c, a_d, r, s', terminated). Only true terminations are stored as
+"done": a time-limit truncation keeps the bootstrap (s' is the real final observation
+that the env adapter recovers from the autoreset). Observations are stored raw and are
+normalised at sampling time.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import torch
+
+
+class ReplayBufferSamples(NamedTuple):
+    """A sampled batch; field names follow Stable-Baselines3's `ReplayBufferSamples`."""
+
+    observations: torch.Tensor  # [B, D] float32
+    actions_continuous: torch.Tensor  # [B, C] float32 in [-1, 1]
+    actions_discrete: torch.Tensor  # [B] int64
+    rewards: torch.Tensor  # [B] float32
+    next_observations: torch.Tensor  # [B, D] float32
+    terminations: torch.Tensor  # [B] float32, 1 only for true terminations
+
+
+class ReplayBuffer:
+    """A ring buffer of fixed capacity; the oldest rows are overwritten first."""
+
+    def __init__(self, capacity: int, obs_dim: int, continuous_dim: int, device: torch.device | str = "cpu") -> None:
+        self.capacity, self.device = int(capacity), torch.device(device)
+        self.observations = torch.zeros(capacity, obs_dim, device=self.device)
+        self.next_observations = torch.zeros(capacity, obs_dim, device=self.device)
+        self.actions_continuous = torch.zeros(capacity, continuous_dim, device=self.device)
+        self.actions_discrete = torch.zeros(capacity, dtype=torch.long, device=self.device)
+        self.rewards = torch.zeros(capacity, device=self.device)
+        self.terminations = torch.zeros(capacity, device=self.device)
+        self.position, self.size = 0, 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add(
+        self,
+        obs: torch.Tensor,
+        a_c: torch.Tensor,
+        a_d: torch.Tensor,
+        reward: torch.Tensor,
+        next_obs: torch.Tensor,
+        terminated: torch.Tensor,
+    ) -> None:
+        """Append a batch of N transitions (one per env)."""
+        n = obs.shape[0]
+        idx = (torch.arange(n, device=self.device) + self.position) % self.capacity
+        self.observations[idx] = obs.to(self.device, torch.float32)
+        self.next_observations[idx] = next_obs.to(self.device, torch.float32)
+        self.actions_continuous[idx] = a_c.to(self.device, torch.float32)
+        self.actions_discrete[idx] = a_d.to(self.device, torch.long)
+        self.rewards[idx] = reward.to(self.device, torch.float32)
+        self.terminations[idx] = terminated.to(self.device, torch.float32)
+        self.position = (self.position + n) % self.capacity
+        self.size = min(self.size + n, self.capacity)
+
+    def sample(self, batch_size: int, generator: torch.Generator | None = None) -> ReplayBufferSamples:
+        """Uniform sample with replacement (raw observations)."""
+        if self.size == 0:
+            raise RuntimeError("cannot sample from an empty replay buffer")
+        idx = torch.randint(self.size, (batch_size,), device=self.device, generator=generator)
+        return ReplayBufferSamples(
+            self.observations[idx],
+            self.actions_continuous[idx],
+            self.actions_discrete[idx],
+            self.rewards[idx],
+            self.next_observations[idx],
+            self.terminations[idx],
+        )
+
+    def state_dict(self) -> dict:
+        """The filled rows only, on the CPU, so a saved buffer is as small as its content."""
+        n = self.size
+        return {
+            "capacity": self.capacity,
+            "position": self.position,
+            "size": n,
+            **{name: getattr(self, name)[:n].cpu() for name in ReplayBufferSamples._fields},
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        if state["capacity"] != self.capacity or state["observations"].shape[1:] != self.observations.shape[1:]:
+            raise ValueError(
+                f"saved buffer (capacity {state['capacity']}, rows {tuple(state['observations'].shape[1:])}) does not fit "
+                f"this buffer (capacity {self.capacity}, rows {tuple(self.observations.shape[1:])})"
+            )
+        n = state["size"]
+        for name in ReplayBufferSamples._fields:
+            getattr(self, name)[:n] = state[name].to(self.device)
+        self.position, self.size = state["position"], n

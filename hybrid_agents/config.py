@@ -1,0 +1,115 @@
+"""The training configuration, read by tyro from the command line (`python -m hybrid_agents.train`).
+
+Attribute docstrings become the `--help` text. The whole dataclass is saved as JSON in the
+run folder and inside every checkpoint, and `TrainConfig.from_dict` rebuilds it from there.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import torch
+
+from hybrid_agents.algorithms.common import AlgorithmConfig
+from hybrid_agents.envs import SimBackend, Vectorization
+
+
+@dataclass
+class TrainConfig:
+    """Train an off-policy agent (Hybrid TD3 by default) on a hybrid-action env."""
+
+    env_id: str = "HybridReach-v1"
+    """Gymnasium or ManiSkill env id, e.g. HybridReach-v1 (robot tasks) or HybridToyReach-v0 (toy)."""
+    robot: str | None = None
+    """Robot uid, passed to the env as robot_uids= (robot tasks only; not passed when unset)."""
+    object_split: str | None = None
+    """Object split, passed to the env as object_split= ("train" or "unseen"; not passed when unset)."""
+    env_kwargs: str = "{}"
+    """Further gym.make kwargs as a JSON object, e.g. '{"action_form": "tuple"}'."""
+    max_episode_steps: int | None = None
+    """Override the env's time limit (episodes cut by it are truncated, never terminated)."""
+    algorithm: str = "hybrid_td3"
+    """Algorithm name: hybrid_td3, td3_greedy or ddpg."""
+    total_env_steps: int = 1_000_000
+    """Env steps to collect in total (all envs together); a resumed run continues to this count."""
+    num_envs: int = 1
+    """Parallel training envs (processes on the CPU, one GPU batch with physx_cuda)."""
+    seed: int = 1
+    """Seeds the networks, the exploration noise, the replay sampling and the envs."""
+    device: str = "auto"
+    """Torch device of the networks and the replay buffer: auto (cuda if available), cpu, cuda, cuda:1, ..."""
+    sim_backend: SimBackend = "auto"
+    """ManiSkill simulation backend; auto picks physx_cuda when the device is a GPU."""
+    vectorization: Vectorization = "auto"
+    """Gymnasium vector env kind: auto (sync for one env, async processes for more), sync or async."""
+    run_dir: str | None = None
+    """Run folder; default {runs_root}/{env}__{algorithm}__{seed}__{time}. An existing run folder is resumed from its last checkpoint."""
+    runs_root: str = "runs"
+    """Parent folder of the default run folders."""
+    buffer_size: int = 1_000_000
+    """Replay buffer capacity in transitions."""
+    batch_size: int = 256
+    """Transitions per gradient update."""
+    learning_starts: int = 5_000
+    """Env steps of uniformly random actions (warm-up) before the policy acts and learning starts."""
+    replay_ratio: float = 1.0
+    """Gradient updates per collected transition (TD3: 1); with N envs a vector step makes N * ratio updates."""
+    eval_interval: int = 10_000
+    """Evaluate the deterministic policy every this many env steps (and at the end); 0 disables periodic evaluation."""
+    eval_episodes: int = 10
+    """Episodes per periodic evaluation."""
+    num_eval_envs: int = 1
+    """Parallel envs of the separate evaluation env."""
+    checkpoint_interval: int = 50_000
+    """Write checkpoints/last.pt every this many env steps (and at the end)."""
+    save_buffer: bool = False
+    """Also save the replay buffer (checkpoints/buffer.pt, can be large) so a resume continues with it."""
+    log_interval: int = 1_000
+    """Log train/, losses/ and time/ metrics every this many env steps."""
+    tensorboard: bool = True
+    """Write TensorBoard event files into the run folder."""
+    progress_bar: bool = True
+    """Show a tqdm progress bar with steps, episodes, success and speed."""
+    torch_compile: bool = False
+    """torch.compile the networks (helps on GPUs; on a CPU measure first)."""
+    normalize_observations: bool = True
+    """Standardise observations with running Welford statistics (the paper's normaliser)."""
+    obs_clip: float | None = 10.0
+    """Clip normalised observations to +-this; None disables."""
+    bias_tail_tolerance: float = 0.01
+    """Estimation bias: pairs of truncated episodes count as exact only when gamma^(steps left) <= this."""
+    algo: AlgorithmConfig = field(default_factory=AlgorithmConfig)
+    """Hyperparameters of the algorithm."""
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
+        """Rebuild from `to_dict` output (JSON or a checkpoint); unknown keys are errors."""
+        data = dict(data)
+        algo = dict(data.pop("algo", {}))
+        if "hidden_sizes" in algo:
+            algo["hidden_sizes"] = tuple(algo["hidden_sizes"])
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown config keys {unknown}")
+        return cls(**data, algo=AlgorithmConfig(**algo))
+
+
+def resolve_device(device: str) -> torch.device:
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    resolved = torch.device(device)
+    if resolved.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"device {device!r} requested but CUDA is not available")
+    return resolved
+
+
+def default_run_name(config: TrainConfig) -> str:
+    """{env}__{algorithm}__{seed}__{unix time}, CleanRL's convention."""
+    return f"{config.env_id}__{config.algorithm}__{config.seed}__{int(time.time())}"

@@ -1,0 +1,353 @@
+"""Build vector envs and turn their outputs into torch tensors on the training device.
+
+Two backends, one adapter (`HybridVectorEnv`):
+- ManiSkill with CUDA: `ManiSkillVectorEnv` over one GPU-simulated batch (physx_cuda);
+  tensors stay on the GPU, final observations come as `infos["final_observation"]`.
+- Everything else (gymnasium envs, ManiSkill on physx_cpu wrapped in `CPUGymWrapper`):
+  gymnasium's `SyncVectorEnv` for one env, `AsyncVectorEnv` (processes) for more, both
+  in SAME_STEP autoreset mode so the real final observation is `infos["final_obs"]`.
+The adapter hands the loop s' = the true last observation of every transition (also at
+truncation, so the bootstrap is not lost) and the per-episode return/length/success.
+"""
+
+from __future__ import annotations
+
+import difflib
+import functools
+import inspect
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal, NamedTuple
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from hybrid_agents import toy_envs
+from hybrid_agents.spaces import HybridActionSpec, observation_dim
+
+Vectorization = Literal["auto", "sync", "async"]
+SimBackend = Literal["auto", "physx_cpu", "physx_cuda"]
+
+
+class UnknownEnvError(ValueError):
+    """An env id that is registered nowhere."""
+
+
+# -- finding and describing envs ------------------------------------------------------------
+
+
+def ensure_registered(env_id: str) -> None:
+    """Make `env_id` known to gymnasium, importing the optional task packages on demand.
+
+    maniskill_hybrid (our robot tasks) and mani_skill.envs (ManiSkill's own) register on
+    import; both are optional so the trainer also works on a machine without them.
+    """
+    toy_envs.register_toy_envs()
+    if env_id in gym.registry:
+        return
+    for module in ("maniskill_hybrid", "mani_skill.envs"):
+        try:
+            __import__(module)
+        except ImportError:
+            continue
+        if env_id in gym.registry:
+            return
+    close = difflib.get_close_matches(env_id, list(gym.registry), n=5, cutoff=0.5)
+    hint = f" Did you mean: {', '.join(close)}?" if close else ""
+    raise UnknownEnvError(f"unknown env id {env_id!r}: it is not registered with gymnasium.{hint}")
+
+
+def is_maniskill_env(env_id: str) -> bool:
+    """True for envs registered through ManiSkill's `register_env` (batched torch API)."""
+    entry_point = gym.spec(env_id).entry_point
+    func = getattr(entry_point, "func", entry_point)
+    return getattr(func, "__module__", "").startswith("mani_skill.")
+
+
+def env_accepts_kwarg(env_id: str, name: str) -> bool:
+    """Whether `gym.make(env_id, **{name: ...})` takes `name` (e.g. `object_split`)."""
+    spec = gym.spec(env_id)
+    if name in (spec.kwargs or {}):
+        return True
+    if is_maniskill_env(env_id):
+        from mani_skill.utils.registration import REGISTERED_ENVS
+
+        targets: list[Any] = list(REGISTERED_ENVS[env_id].cls.__mro__)
+    else:
+        creator = spec.entry_point
+        if isinstance(creator, str):
+            creator = gym.envs.registration.load_env_creator(creator)
+        targets = list(creator.__mro__) if inspect.isclass(creator) else [creator]
+    for target in targets:
+        func = target.__init__ if inspect.isclass(target) else target
+        try:
+            if name in inspect.signature(func).parameters:
+                return True
+        except (TypeError, ValueError):
+            continue
+    return False
+
+
+def build_env_kwargs(robot: str | None, object_split: str | None, env_kwargs: str | dict) -> dict[str, Any]:
+    """kwargs for gym.make: the JSON `env_kwargs`, plus robot/object_split only when set."""
+    if isinstance(env_kwargs, str):
+        try:
+            kwargs = json.loads(env_kwargs) if env_kwargs.strip() else {}
+        except json.JSONDecodeError as err:
+            raise ValueError(f"env_kwargs {env_kwargs!r} is not valid JSON: {err}") from None
+    else:
+        kwargs = dict(env_kwargs)
+    if not isinstance(kwargs, dict):
+        raise ValueError(f"env_kwargs must be a JSON object, got {env_kwargs!r}")
+    if robot is not None:
+        kwargs["robot_uids"] = robot
+    if object_split is not None:
+        kwargs["object_split"] = object_split
+    return kwargs
+
+
+# -- single envs and videos -----------------------------------------------------------------
+
+
+class VideoRecorder(gym.Wrapper):
+    """Writes one mp4 per episode from `render()` frames (needs render_mode="rgb_array")."""
+
+    def __init__(self, env: gym.Env, video_dir: str | Path, prefix: str = "episode", max_videos: int = 10, fps: int = 20) -> None:
+        super().__init__(env)
+        self.video_dir, self.prefix, self.max_videos, self.fps = Path(video_dir), prefix, max_videos, fps
+        self.frames: list[np.ndarray] = []
+        self.episodes = 0
+
+    def _capture(self) -> None:
+        if self.episodes < self.max_videos:
+            frame = self.env.render()
+            if frame is not None:
+                self.frames.append(np.asarray(frame)[..., :3].astype(np.uint8))
+
+    def reset(self, **kwargs: Any) -> Any:
+        self.frames = []
+        out = self.env.reset(**kwargs)
+        self._capture()
+        return out
+
+    def step(self, action: Any) -> Any:
+        out = self.env.step(action)
+        self._capture()
+        if (out[2] or out[3]) and self.frames:
+            import imageio.v2 as imageio
+
+            self.video_dir.mkdir(parents=True, exist_ok=True)
+            path = self.video_dir / f"{self.prefix}_{self.episodes:04d}.mp4"
+            imageio.mimwrite(path, self.frames, fps=self.fps, macro_block_size=1)
+            self.frames = []
+            self.episodes += 1
+        return out
+
+
+def make_single_env(
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    max_episode_steps: int | None = None,
+    render_mode: str | None = None,
+    video_dir: str | None = None,
+    video_prefix: str = "episode",
+) -> gym.Env:
+    """One unbatched numpy env (ManiSkill ones on physx_cpu inside CPUGymWrapper).
+
+    Module-level so AsyncVectorEnv can pickle it into a spawned process.
+    """
+    ensure_registered(env_id)
+    kwargs = dict(env_kwargs)
+    if max_episode_steps is not None:
+        kwargs["max_episode_steps"] = max_episode_steps
+    if render_mode is not None:
+        kwargs["render_mode"] = render_mode
+    if is_maniskill_env(env_id):
+        from mani_skill.utils.wrappers.gymnasium import CPUGymWrapper
+
+        kwargs.setdefault("obs_mode", "state")
+        env = CPUGymWrapper(gym.make(env_id, num_envs=1, sim_backend="physx_cpu", **kwargs))
+    else:
+        env = gym.make(env_id, **kwargs)
+    if video_dir is not None:
+        env = VideoRecorder(env, video_dir, prefix=video_prefix)
+    return env
+
+
+# -- the adapter ----------------------------------------------------------------------------
+
+
+@dataclass
+class EpisodeStats:
+    """One finished episode."""
+
+    env_index: int
+    episode_return: float
+    length: int
+    success: bool | None  # None when the env reports no "success"
+    terminated: bool
+
+
+class VectorStep(NamedTuple):
+    """One vector step as torch tensors on the training device."""
+
+    obs: torch.Tensor  # [N, D] to act on next (reset observations where an episode ended)
+    next_obs: torch.Tensor  # [N, D] s' of this transition (the real final obs where done)
+    reward: torch.Tensor  # [N] float32
+    terminated: torch.Tensor  # [N] bool
+    truncated: torch.Tensor  # [N] bool
+    episodes: list[EpisodeStats]
+
+
+def _masked(infos: dict, key: str) -> tuple[Any, Any] | None:
+    """(values, mask) of an info key in gymnasium's vector-info layout, or None."""
+    if key not in infos:
+        return None
+    return infos[key], infos.get(f"_{key}")
+
+
+class HybridVectorEnv:
+    """Normalises gymnasium and ManiSkill vector envs to one torch interface."""
+
+    def __init__(self, env: Any, backend: Literal["gymnasium", "maniskill"], device: torch.device | str) -> None:
+        self.env, self.backend, self.device = env, backend, torch.device(device)
+        self.num_envs = int(env.num_envs)
+        self.single_action_space = env.single_action_space
+        self.single_observation_space = env.single_observation_space
+        self.spec = HybridActionSpec.from_space(self.single_action_space)
+        self.obs_dim = observation_dim(self.single_observation_space)
+        self._returns = np.zeros(self.num_envs)
+        self._lengths = np.zeros(self.num_envs, dtype=np.int64)
+        self._success = np.zeros(self.num_envs, dtype=bool)
+        self._has_success = False
+
+    def _tensor(self, x: Any, dtype: torch.dtype = torch.float32) -> torch.Tensor:
+        return torch.as_tensor(np.asarray(x) if not torch.is_tensor(x) else x).to(self.device, dtype)
+
+    def _obs(self, obs: Any) -> torch.Tensor:
+        return self._tensor(obs).reshape(self.num_envs, -1)
+
+    def reset(self, seed: int | None = None) -> torch.Tensor:
+        obs, _ = self.env.reset(seed=seed)
+        self._returns[:], self._lengths[:], self._success[:] = 0.0, 0, False
+        return self._obs(obs)
+
+    def step(self, a_d: torch.Tensor, a_c: torch.Tensor) -> VectorStep:
+        action = self.spec.to_env(a_d, a_c, as_numpy=self.backend == "gymnasium")
+        obs, reward, terminated, truncated, infos = self.env.step(action)
+        obs_t = self._obs(obs)
+        reward_t = self._tensor(reward).reshape(self.num_envs)
+        term = self._tensor(terminated, torch.bool).reshape(self.num_envs)
+        trunc = self._tensor(truncated, torch.bool).reshape(self.num_envs)
+        done = (term | trunc).cpu().numpy()
+        next_obs = obs_t.clone()
+        success = self._step_success(infos, done)
+        if done.any():
+            next_obs[torch.as_tensor(done, device=self.device)] = self._final_obs(infos, done)
+
+        self._returns += reward_t.double().cpu().numpy()
+        self._lengths += 1
+        if success is not None:
+            self._has_success = True
+            self._success |= success
+        episodes = []
+        term_np = term.cpu().numpy()
+        for i in np.flatnonzero(done):
+            episodes.append(
+                EpisodeStats(int(i), float(self._returns[i]), int(self._lengths[i]), bool(self._success[i]) if self._has_success else None, bool(term_np[i]))
+            )
+            self._returns[i], self._lengths[i], self._success[i] = 0.0, 0, False
+        return VectorStep(obs_t, next_obs, reward_t, term, trunc, episodes)
+
+    def _final_obs(self, infos: dict, done: np.ndarray) -> torch.Tensor:
+        """The observations the finished episodes really ended in: [num_done, D]."""
+        if self.backend == "maniskill":
+            final = infos["final_observation"]
+            return self._tensor(final).reshape(self.num_envs, -1)[torch.as_tensor(done, device=self.device)]
+        final = infos["final_obs"]
+        return self._tensor(np.stack([np.asarray(final[i], dtype=np.float32).reshape(-1) for i in np.flatnonzero(done)]))
+
+    def _step_success(self, infos: dict, done: np.ndarray) -> np.ndarray | None:
+        """Per-env success flag of this step (taken from final_info where an episode ended)."""
+        if self.backend == "maniskill":
+            if "success" not in infos:
+                return None
+            success = infos["success"].clone()
+            if done.any() and "final_info" in infos:
+                mask = torch.as_tensor(done, device=success.device)
+                success[mask] = infos["final_info"]["success"][mask]
+            return success.cpu().numpy().astype(bool)
+        current, final = _masked(infos, "success"), _masked(infos.get("final_info", {}), "success")
+        if current is None and final is None:
+            return None
+        success = np.zeros(self.num_envs, dtype=bool)
+        if current is not None:
+            values, mask = current
+            success |= np.asarray(values, dtype=bool) & (np.asarray(mask, dtype=bool) if mask is not None else True)
+        if final is not None:
+            values, mask = final
+            valid = np.asarray(mask, dtype=bool) if mask is not None else np.ones(self.num_envs, dtype=bool)
+            success = np.where(done & valid, np.asarray(values, dtype=bool), success)
+        return success
+
+    def close(self) -> None:
+        self.env.close()
+
+
+def make_vector_env(
+    env_id: str,
+    num_envs: int,
+    env_kwargs: dict[str, Any],
+    device: torch.device | str = "cpu",
+    sim_backend: SimBackend = "auto",
+    vectorization: Vectorization = "auto",
+    max_episode_steps: int | None = None,
+    render_mode: str | None = None,
+    video_dir: str | None = None,
+) -> HybridVectorEnv:
+    """The vector env for `env_id`; raises UnknownEnvError / UnsupportedSpaceError early."""
+    ensure_registered(env_id)
+    device = torch.device(device)
+    maniskill = is_maniskill_env(env_id)
+    if sim_backend == "auto":
+        sim_backend = "physx_cuda" if maniskill and device.type == "cuda" else "physx_cpu"
+    if maniskill and sim_backend == "physx_cuda":
+        from mani_skill.vector.wrappers.gymnasium import ManiSkillVectorEnv
+
+        kwargs = {"obs_mode": "state", **env_kwargs}
+        if max_episode_steps is not None:
+            kwargs["max_episode_steps"] = max_episode_steps
+        if render_mode is not None:
+            kwargs["render_mode"] = render_mode
+        env = gym.make(env_id, num_envs=num_envs, sim_backend="physx_cuda", **kwargs)
+        if video_dir is not None:
+            from mani_skill.utils.wrappers import RecordEpisode
+
+            env = RecordEpisode(env, output_dir=video_dir, save_trajectory=False, max_steps_per_video=env.unwrapped.max_episode_steps)
+        vector = ManiSkillVectorEnv(env, num_envs, ignore_terminations=False, record_metrics=False)
+        return HybridVectorEnv(vector, "maniskill", device)
+
+    def factory(i: int) -> functools.partial:
+        prefix = f"env{i}_episode"
+        return functools.partial(make_single_env, env_id, env_kwargs, max_episode_steps, render_mode, video_dir, prefix)
+
+    fns = [factory(i) for i in range(num_envs)]
+    mode = gym.vector.AutoresetMode.SAME_STEP
+    use_async = vectorization == "async" or (vectorization == "auto" and num_envs > 1)
+    if use_async:
+        # spawn, not fork: simulators (SAPIEN, Vulkan) and torch threads do not survive a fork.
+        env = gym.vector.AsyncVectorEnv(fns, context="spawn", autoreset_mode=mode)
+    else:
+        env = gym.vector.SyncVectorEnv(fns, autoreset_mode=mode)
+    try:
+        return HybridVectorEnv(env, "gymnasium", device)
+    except Exception:
+        env.close()
+        raise
+
+
+def cpu_count() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)

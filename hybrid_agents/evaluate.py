@@ -1,0 +1,159 @@
+"""Evaluate a checkpoint: `python -m hybrid_agents.evaluate --checkpoint runs/<run>`.
+
+Runs the deterministic policy (a_d = argmax pi_d, a_c = mu(s)) for N trials (default 100,
+the paper's) and writes a JSON with the success rate and its Wilson 95% interval, the mean
+return and the critics' estimation bias (see hybrid_agents.evaluation), optionally with mp4
+videos. `--object-split unseen` evaluates on the held-out objects of the robot tasks; the
+split is passed to the env only when the env takes an `object_split` argument.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import tyro
+
+from hybrid_agents.algorithms import get_algorithm
+from hybrid_agents.checkpoint import (
+    CheckpointError,
+    atomic_write_text,
+    check_compatible,
+    load_checkpoint,
+)
+from hybrid_agents.config import TrainConfig, resolve_device
+from hybrid_agents.envs import (
+    UnknownEnvError,
+    build_env_kwargs,
+    ensure_registered,
+    env_accepts_kwarg,
+    make_vector_env,
+)
+from hybrid_agents.evaluation import evaluate_policy
+from hybrid_agents.normalizer import RunningNormalizer
+from hybrid_agents.spaces import UnsupportedSpaceError
+
+
+@dataclass
+class EvaluateConfig:
+    """Evaluate a trained checkpoint over N trials."""
+
+    checkpoint: str
+    """A checkpoint file, or a run folder (uses its checkpoints/last.pt)."""
+    num_trials: int = 100
+    """Evaluation episodes (the paper reports 100 trials)."""
+    object_split: str | None = None
+    """Object split to evaluate on ("train" or "unseen"); default: the training run's. Ignored (with a warning) by envs without object_split."""
+    num_envs: int = 1
+    """Parallel evaluation envs."""
+    seed: int = 1_000_000
+    """Seed of the evaluation episodes (different from training seeds by default)."""
+    device: str = "auto"
+    """Torch device: auto, cpu, cuda, ..."""
+    env_kwargs: str | None = None
+    """Replace the training run's extra gym.make kwargs (a JSON object)."""
+    video: bool = False
+    """Record mp4 videos of the first episodes of each env (headless rgb_array rendering)."""
+    video_dir: str | None = None
+    """Folder of the videos; default: next to the output JSON."""
+    output: str | None = None
+    """Result JSON path; default {run}/eval/{checkpoint}__{split}__seed{seed}.json."""
+    bias_tail_tolerance: float | None = None
+    """Estimation bias tail tolerance (default: the training run's)."""
+
+
+def _json_safe(value: Any) -> Any:
+    """NaN/inf become null, so the file is strict JSON."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
+    """Evaluate and write the result JSON; returns what was written."""
+    checkpoint = load_checkpoint(args.checkpoint, "cpu")
+    config = TrainConfig.from_dict(checkpoint["config"])
+    algorithm_cls = get_algorithm(checkpoint["algorithm"])
+    device = resolve_device(args.device)
+    ensure_registered(config.env_id)
+    env_kwargs = build_env_kwargs(config.robot, None, args.env_kwargs if args.env_kwargs is not None else config.env_kwargs)
+    split = args.object_split if args.object_split is not None else config.object_split
+    if split is not None:
+        if env_accepts_kwarg(config.env_id, "object_split"):
+            env_kwargs["object_split"] = split
+        else:
+            warnings.warn(f"{config.env_id} takes no object_split; evaluating without {split!r}", stacklevel=2)
+            split = None
+
+    checkpoint_path = Path(checkpoint["path"])
+    run_dir = checkpoint_path.parent.parent if checkpoint_path.parent.name == "checkpoints" else checkpoint_path.parent
+    output = Path(args.output) if args.output else run_dir / "eval" / f"{checkpoint_path.stem}__{split or 'default'}__seed{args.seed}.json"
+    if output.resolve() == checkpoint_path.resolve():
+        raise ValueError(f"--output {output} would overwrite the checkpoint")
+    video_dir = (args.video_dir or str(output.with_suffix("")) + "_videos") if args.video else None
+
+    env = make_vector_env(
+        config.env_id, args.num_envs, env_kwargs, device=device, sim_backend=config.sim_backend,
+        vectorization=config.vectorization, max_episode_steps=config.max_episode_steps,
+        render_mode="rgb_array" if args.video else None, video_dir=video_dir,
+    )  # fmt: skip
+    try:
+        check_compatible(checkpoint, checkpoint["algorithm"], {"obs_dim": env.obs_dim, "action": env.spec.describe()})
+        algorithm = algorithm_cls(env.obs_dim, env.spec, config.algo, device, args.seed)
+        algorithm.load_state_dict(checkpoint["algorithm_state"])
+        normalizer = RunningNormalizer(env.obs_dim, device=device)
+        normalizer.load_state_dict(checkpoint["normalizer"])
+        tolerance = args.bias_tail_tolerance if args.bias_tail_tolerance is not None else config.bias_tail_tolerance
+        result = evaluate_policy(algorithm, normalizer, env, args.num_trials, args.seed, config.algo.gamma, tolerance)
+    finally:
+        env.close()
+
+    report = {
+        "checkpoint": str(checkpoint_path),
+        "env_id": config.env_id,
+        "robot": config.robot,
+        "object_split": split,
+        "algorithm": checkpoint["algorithm"],
+        "trained_env_steps": checkpoint["counters"]["env_steps"],
+        "seed": args.seed,
+        "gamma": config.algo.gamma,
+        "bias_tail_tolerance": tolerance,
+        "video_dir": video_dir,
+        **result.to_dict(),
+    }
+    output.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(output, json.dumps(_json_safe(report), indent=2, allow_nan=False) + "\n")
+    report["output"] = str(output)
+    return report
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = tyro.cli(EvaluateConfig, args=argv)
+    try:
+        report = run_evaluation(args)
+    except (UnknownEnvError, UnsupportedSpaceError, CheckpointError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    rate, ci = report["success_rate"], report["success_ci95"]
+    success = f"success {rate:.1%} (95% CI {ci[0]:.1%}-{ci[1]:.1%})" if rate is not None else "no success signal"
+    bias = report["bias"]
+    print(
+        f"{report['env_id']} [{report['object_split'] or 'default split'}] {report['num_episodes']} trials: {success}, "
+        f"return {report['mean_return']:.3f} +- {report['std_return']:.3f}, estimation bias {bias['estimation_bias']:.3f} "
+        f"({int(bias['bias_pairs'])} pairs; bootstrapped {bias['estimation_bias_bootstrapped']:.3f})"
+    )
+    print(f"wrote {report['output']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

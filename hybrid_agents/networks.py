@@ -1,0 +1,100 @@
+"""Actor and critic networks for hybrid actions.
+
+The actor is the paper's factorised policy: a shared trunk, a softmax head pi_d over the K
+modes and a deterministic tanh head for the continuous parameters. The critics are an
+ensemble of independent MLPs Q_i(s, a_c, a_d) evaluated in one batched matrix product, so
+twin critics cost one pass instead of two and the weighted target's sum over K modes is a
+single [E, B*K] evaluation.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+
+def mlp(sizes: Sequence[int], activate_last: bool = False) -> nn.Sequential:
+    """ReLU MLP through `sizes`; the last layer is linear unless `activate_last`."""
+    layers: list[nn.Module] = []
+    for i, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
+        layers.append(nn.Linear(n_in, n_out))
+        if i < len(sizes) - 2 or activate_last:
+            layers.append(nn.ReLU())
+    return nn.Sequential(*layers)
+
+
+class HybridActor(nn.Module):
+    """s -> (logits of pi_d [B, K], a_c in [-1, 1] [B, C]) from one shared trunk."""
+
+    def __init__(self, obs_dim: int, num_modes: int, continuous_dim: int, hidden_sizes: Sequence[int]) -> None:
+        super().__init__()
+        self.trunk = mlp([obs_dim, *hidden_sizes], activate_last=True)
+        self.discrete_head = nn.Linear(hidden_sizes[-1], num_modes)
+        self.continuous_head = nn.Linear(hidden_sizes[-1], continuous_dim)
+
+    def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        features = self.trunk(obs)
+        return self.discrete_head(features), torch.tanh(self.continuous_head(features))
+
+
+class EnsembleLinear(nn.Module):
+    """E independent linear layers applied to [E, B, in] with one batched matmul."""
+
+    def __init__(self, ensemble_size: int, n_in: int, n_out: int) -> None:
+        super().__init__()
+        self.weight = nn.Parameter(torch.empty(ensemble_size, n_in, n_out))
+        self.bias = nn.Parameter(torch.empty(ensemble_size, 1, n_out))
+        # Same initialisation as nn.Linear, member by member.
+        bound = 1.0 / math.sqrt(n_in)
+        nn.init.uniform_(self.weight, -bound, bound)
+        nn.init.uniform_(self.bias, -bound, bound)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.baddbmm(self.bias, x, self.weight)
+
+
+class CriticEnsemble(nn.Module):
+    """E critics Q_i(s, a_c, a_d); the mode enters as a one-hot vector.
+
+    With per-mode parameter blocks, `mode_mask` [K, C] zeroes the blocks of the modes not
+    taken (the MP-DQN idea), so Q(s, a_c, k) depends only on the parameters mode k uses.
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        num_modes: int,
+        continuous_dim: int,
+        hidden_sizes: Sequence[int],
+        num_critics: int = 2,
+        mode_mask: torch.Tensor | None = None,
+    ) -> None:
+        super().__init__()
+        self.num_modes, self.num_critics = num_modes, num_critics
+        sizes = [obs_dim + continuous_dim + num_modes, *hidden_sizes, 1]
+        self.layers = nn.ModuleList(
+            EnsembleLinear(num_critics, n_in, n_out) for n_in, n_out in zip(sizes[:-1], sizes[1:], strict=True)
+        )
+        self.register_buffer("mode_mask", mode_mask if mode_mask is not None else torch.ones(num_modes, continuous_dim))
+
+    def forward(self, obs: torch.Tensor, a_c: torch.Tensor, a_d: torch.Tensor) -> torch.Tensor:
+        """Q values of the given modes: [E, B]."""
+        one_hot = F.one_hot(a_d.long(), self.num_modes).to(obs.dtype)
+        x = torch.cat([obs, a_c * self.mode_mask[a_d.long()], one_hot], dim=-1)
+        x = x.unsqueeze(0).expand(self.num_critics, *x.shape)
+        for i, layer in enumerate(self.layers):
+            x = layer(x)
+            if i < len(self.layers) - 1:
+                x = F.relu(x)
+        return x.squeeze(-1)
+
+    def all_modes(self, obs: torch.Tensor, a_c: torch.Tensor) -> torch.Tensor:
+        """Q(s, a_c, k) for every mode k at the same a_c: [E, B, K]."""
+        batch, k = obs.shape[0], self.num_modes
+        modes = torch.arange(k, device=obs.device).repeat(batch)
+        q = self.forward(obs.repeat_interleave(k, 0), a_c.repeat_interleave(k, 0), modes)
+        return q.view(self.num_critics, batch, k)
