@@ -1,7 +1,13 @@
 """maniskill_hybrid: ManiSkill3 suction-arm tasks with hybrid actions.
 
-Importing the package registers the robots and the tasks ``HybridReach-v1``,
+Importing the package registers the suction arms and the tasks ``HybridReach-v1``,
 ``HybridPick-v1``, ``HybridMove-v1`` and ``HybridPut-v1`` with ManiSkill and gymnasium.
 """
 
+from . import robots, tasks  # noqa: F401  (registration side effects)
+from .rewards import RewardWeights
+from .robots import ROBOTS, resolve_robot
+from .tasks import FAIL_REASONS, TASK_IDS
+
 __version__ = "0.1.0"
+__all__ = ["FAIL_REASONS", "ROBOTS", "TASK_IDS", "RewardWeights", "resolve_robot"]

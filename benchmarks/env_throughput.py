@@ -1,0 +1,64 @@
+"""Control steps per second of every hybrid task next to ManiSkill's PickCube-v1, in one run.
+
+Random actions, state observations, physx_cpu, one env; episodes reset when they end (reset
+time is included, as a trainer sees it). Prints a table and the ratio to PickCube-v1.
+
+    python benchmarks/env_throughput.py --steps 2000
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+import tyro
+
+import maniskill_hybrid  # noqa: F401  (registers the tasks)
+import mani_skill.envs  # noqa: F401
+from maniskill_hybrid.tasks import TASK_IDS
+
+
+@dataclass
+class Args:
+    steps: int = 2000
+    """Control steps per environment."""
+    robot: str = "uf850"
+    """Robot of the hybrid tasks."""
+    seed: int = 0
+
+
+def measure(env_id: str, steps: int, seed: int, **kwargs) -> tuple[float, float]:
+    """(control steps/s including resets, mean reset time in ms)."""
+    env = gym.make(env_id, obs_mode="state", sim_backend="physx_cpu", render_backend="cpu", **kwargs)
+    env.action_space.seed(seed)
+    env.reset(seed=seed)
+    for _ in range(20):  # warm-up
+        env.step(env.action_space.sample())
+    env.reset(seed=seed + 1)
+    reset_times = []
+    start = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        if bool(terminated.any() or truncated.any()):
+            t0 = time.perf_counter()
+            env.reset()
+            reset_times.append(time.perf_counter() - t0)
+    elapsed = time.perf_counter() - start
+    env.close()
+    return steps / elapsed, 1e3 * float(np.mean(reset_times)) if reset_times else float("nan")
+
+
+def main(args: Args) -> None:
+    rows = [("PickCube-v1", *measure("PickCube-v1", args.steps, args.seed))]
+    for env_id in TASK_IDS:
+        rows.append((env_id, *measure(env_id, args.steps, args.seed, robot_uids=args.robot)))
+    base = rows[0][1]
+    print(f"{'env':<16} {'steps/s':>9} {'reset ms':>9} {'vs PickCube':>12}")
+    for env_id, rate, reset_ms in rows:
+        print(f"{env_id:<16} {rate:9.1f} {reset_ms:9.2f} {rate / base:11.2f}x")
+
+
+if __name__ == "__main__":
+    main(tyro.cli(Args))

@@ -1,0 +1,178 @@
+"""A scripted, non-learning expert for every task, driving the hybrid action interface.
+
+It proves each task is solvable and the suction works, and it is the demo policy. It reads
+the simulator's state (privileged: object poses, the goal) and moves the suction tip through
+task-space waypoints: above the target's top face, down onto it with suction ON, then to the
+goal, and for Put down onto the region with suction OFF. Damped least-squares differential IK
+(SAPIEN's Pinocchio model gives the Jacobian) turns the tip's desired twist into joint
+velocities, normalized by the arm's speed limits: exactly the action a learned policy emits.
+Single env, physx_cpu.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from .tasks.base import HybridTaskEnv
+
+DOWN = np.array([0.0, 0.0, -1.0])
+
+
+@dataclass
+class ExpertGains:
+    """Speeds and tolerances of the waypoint controller."""
+
+    position_gain: float = 6.0
+    """1/s: desired tip speed per metre of error."""
+    max_speed: float = 0.45
+    """m/s: tip speed cap while moving freely."""
+    descend_speed: float = 0.12
+    """m/s: tip speed cap in the last centimetres above a surface."""
+    rotation_gain: float = 4.0
+    damping: float = 0.03
+    """Damped least-squares lambda."""
+    posture_gain: float = 0.5
+    """Pull toward the home posture in the null space (redundant arms)."""
+    pre_grasp_height: float = 0.08
+    carry_height: float = 0.1
+    """m: clearance above the table while carrying toward a goal on the table."""
+    waypoint_tolerance: float = 0.012
+
+
+class ScriptedExpert:
+    """``act()`` returns a hybrid action dict for the env's current state."""
+
+    def __init__(self, env, gains: ExpertGains | None = None):
+        base = env.unwrapped
+        if not isinstance(base, HybridTaskEnv):
+            raise ValueError(f"ScriptedExpert needs a maniskill_hybrid task, got {type(base).__name__}")
+        if base.num_envs != 1 or base.gpu_sim_enabled:
+            raise ValueError("ScriptedExpert runs one env on physx_cpu")
+        self.env = base
+        self.gains = gains or ExpertGains()
+        self.task = type(base).__name__
+        art = base.agent.robot._objs[0]
+        self.model = art.create_pinocchio_model()
+        names = [link.name for link in base.agent.robot.get_links()]
+        self.tip_index = names.index(base.agent.tip_link_name)
+        self.speed_limits = np.asarray(base.agent.speed_limits, dtype=np.float64)
+        self.home = np.asarray(base.agent.home_qpos, dtype=np.float64)
+        self.reset()
+
+    def reset(self) -> None:
+        self.phase = "approach"
+        self._release_height: float | None = None
+        self._lift_height = 0.0
+
+    # -- state ----------------------------------------------------------------------------------
+    def _target_state(self):
+        env = self.env
+        target = env.pool.chosen[:, 0]
+        raw = env.pool.raw_pose_of(target)
+        points, normals = env.pool.surface_of(target, raw, normals=True)
+        points, normals, raw = points[0].numpy(), normals[0].numpy(), raw[0].numpy()
+        up = normals[:, 2] > 0.9
+        if not up.any():  # no flat top face: take the highest points
+            up = points[:, 2] >= points[:, 2].max() - 0.003
+        candidates = points[up]
+        grasp = candidates[np.argmin(np.linalg.norm(candidates[:, :2] - raw[:2], axis=1))]
+        return raw, grasp
+
+    # -- control --------------------------------------------------------------------------------
+    def _joint_velocity(self, tip: np.ndarray, axis: np.ndarray, goal: np.ndarray, max_speed: float) -> np.ndarray:
+        g = self.gains
+        q = self.env.agent.robot.get_qpos()[0].numpy().astype(np.float64)
+        self.model.compute_full_jacobian(q)
+        jac = self.model.get_link_jacobian(self.tip_index, local=False)  # [6, dof], linear first
+        v = g.position_gain * (goal - tip)
+        speed = np.linalg.norm(v)
+        if speed > max_speed:
+            v *= max_speed / speed
+        w = g.rotation_gain * np.cross(axis, DOWN)
+        twist = np.concatenate([v, w])
+        jjt = jac @ jac.T + (g.damping**2) * np.eye(6)
+        dq = jac.T @ np.linalg.solve(jjt, twist)
+        if jac.shape[1] > 6:  # redundant arm: drift toward home in the null space
+            null = np.eye(jac.shape[1]) - np.linalg.pinv(jac) @ jac
+            dq += null @ (g.posture_gain * (self.home - q))
+        return np.clip(dq / self.speed_limits, -1.0, 1.0)
+
+    def act(self) -> dict[str, np.ndarray | int]:
+        env, g = self.env, self.gains
+        tip_raw = env.agent.tip_raw_pose()[0].numpy()
+        tip = tip_raw[:3]
+        axis = env.agent.tip_axis()[0].numpy()
+        obj, grasp = self._target_state()
+        held = bool(env.suction.held[0] == env.pool.chosen[0, 0])
+        goal = env.goal_pos[0].numpy()
+        suction = 1 if held else 0
+        speed = g.max_speed
+
+        if self.phase == "approach":
+            waypoint = grasp + [0, 0, g.pre_grasp_height]
+            if np.linalg.norm(waypoint - tip) < g.waypoint_tolerance:
+                self.phase = "descend"
+        if self.phase == "descend":
+            waypoint = grasp - [0, 0, 0.003]
+            speed = g.descend_speed
+            if self.task == "HybridReachEnv":
+                waypoint = grasp + [0, 0, 0.005]
+            elif np.linalg.norm(grasp - tip) < 0.02:
+                suction = 1
+            if held:
+                self.phase = "lift"
+                self._lift_height = max(tip[2], goal[2] + (tip[2] - obj[2])) + g.carry_height
+        offset = tip - obj[:3]  # tip relative to the held object's centre
+        if self.phase == "lift":
+            waypoint = np.array([tip[0], tip[1], self._lift_height])
+            if self.task == "HybridPickEnv" or tip[2] > waypoint[2] - g.waypoint_tolerance:
+                self.phase = "carry"
+        if self.phase == "carry":
+            if self.task == "HybridPickEnv":
+                waypoint = goal + offset
+            else:
+                waypoint = np.array([goal[0] + offset[0], goal[1] + offset[1], max(tip[2], goal[2] + offset[2])])
+                if np.linalg.norm(waypoint[:2] - tip[:2]) < g.waypoint_tolerance:
+                    self.phase = "lower"
+        if self.phase == "lower":
+            speed = g.descend_speed
+            if self.task == "HybridMoveEnv":
+                waypoint = goal + offset
+            else:  # Put: bring the object's bottom a few millimetres above the table, then let go
+                half_z = float(env.pool.half_extents[0, env.pool.chosen[0, 0], 2])
+                waypoint = np.array([goal[0] + offset[0], goal[1] + offset[1], half_z + 0.004 + offset[2]])
+                if obj[2] - half_z < 0.008:
+                    self.phase = "retreat"
+                    self._release_height = tip[2]
+        if self.phase == "retreat":
+            suction = 0
+            waypoint = np.array([tip[0], tip[1], (self._release_height or tip[2]) + 0.08])
+            speed = g.descend_speed
+        if self.phase in ("lift", "carry", "lower") and not held:
+            self.phase = "approach"  # dropped it: start over
+            suction = 0
+
+        joint_vel = self._joint_velocity(tip, axis, waypoint, speed)
+        return {"joint_vel": joint_vel.astype(np.float32), "suction": int(suction)}
+
+
+def run_episode(env, expert: ScriptedExpert, seed: int | None = None) -> dict:
+    """Run one episode with the expert; returns success, steps, return and the fail reason."""
+    env.reset(seed=seed)
+    expert.reset()
+    total, steps, info = 0.0, 0, {}
+    while True:
+        _, reward, terminated, truncated, info = env.step(expert.act())
+        total += float(torch.as_tensor(reward).sum())
+        steps += 1
+        if bool(torch.as_tensor(terminated).any() or torch.as_tensor(truncated).any()):
+            break
+    return {
+        "success": bool(torch.as_tensor(info["success"]).any()),
+        "steps": steps,
+        "return": total,
+        "fail_reason": int(torch.as_tensor(info["fail_reason"]).flatten()[0]),
+    }

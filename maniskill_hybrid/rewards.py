@@ -1,0 +1,97 @@
+"""The paper's reward: three stage rewards minus six penalties, divided by 10.
+
+    R_t = (sum_i W_i r_i - sum_j W_j c_j + W_success * success) / scale
+
+Stage rewards (``r``):
+
+- ``approach``: progress of the suction tip toward the target's surface.
+- ``transport``: progress of the held target toward the goal (zero until it is held).
+- ``velocity``: the held target's velocity along the goal direction, clipped, in [-1, 1].
+
+``approach`` and ``transport`` are written as potential differences,
+``r = phi(s') - phi(s)`` with ``phi(s') = 0`` when ``s'`` is terminal. The paper's episodes
+terminate on success; with positive "closeness" rewards an agent would then rather hover just
+short of success forever, and with termination on failure it would keep the shaping it had
+collected when it crashes. Potential differences with a zero terminal potential leave the
+optimal policy unchanged (Ng et al., 1999) while keeping the dense signal, so the one thing
+that pays at the end is the ``success`` bonus (an addition to the paper's nine terms, stated
+here and reported in ``info`` like the others).
+
+Penalties (``c``, each in [0, 1]): ``collision`` (arm with table/floor, itself, other objects),
+``timeout`` (the last step of an episode that ran out), ``inclination`` (cup axis away from
+straight down), ``jerk`` (change of the continuous action), ``tilt`` (target rotated away from
+its initial upright) and ``workspace`` (tip or target outside the workspace box).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+
+STAGE_TERMS = ("approach", "transport", "velocity")
+PENALTY_TERMS = ("collision", "timeout", "inclination", "jerk", "tilt", "workspace")
+REWARD_MODES = ("dense", "normalized_dense", "sparse", "none")
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of every term; the sum is divided by ``scale`` (10 in the paper)."""
+
+    approach: float = 10.0
+    transport: float = 20.0
+    velocity: float = 0.5
+    collision: float = 5.0
+    timeout: float = 5.0
+    inclination: float = 0.5
+    jerk: float = 0.5
+    tilt: float = 0.5
+    workspace: float = 1.0
+    success: float = 10.0
+    scale: float = 10.0
+
+    @classmethod
+    def from_any(cls, value: RewardWeights | dict | None) -> RewardWeights:
+        if value is None:
+            return cls()
+        if isinstance(value, cls):
+            return value
+        if isinstance(value, dict):
+            unknown = set(value) - set(asdict(cls()))
+            if unknown:
+                raise ValueError(f"Unknown reward weight(s) {sorted(unknown)}; allowed: {sorted(asdict(cls()))}")
+            return cls(**value)
+        raise ValueError(f"reward_weights must be a RewardWeights or a dict, got {type(value).__name__}")
+
+
+def closeness(distance: torch.Tensor, far: float = 0.3, near: float = 0.04) -> torch.Tensor:
+    """A potential in [0, 1]: 1 at distance 0, a broad slope for far and a sharp one for near."""
+    return 0.5 * (1 - torch.tanh(distance / far)) + 0.5 * (1 - torch.tanh(distance / near))
+
+
+def combine(terms: dict[str, torch.Tensor], success: torch.Tensor, w: RewardWeights) -> torch.Tensor:
+    """Weighted sum of the terms in ``info`` units: the dense reward."""
+    total = sum(getattr(w, k) * terms[k] for k in STAGE_TERMS)
+    total = total - sum(getattr(w, k) * terms[k] for k in PENALTY_TERMS)
+    total = total + w.success * success.float()
+    return total / w.scale
+
+
+def max_dense(w: RewardWeights) -> float:
+    """The dense reward of a success step without penalties: normalized_dense divides by it."""
+    return (w.success + w.approach + w.transport + w.velocity) / w.scale
+
+
+def inclination(axis: torch.Tensor) -> torch.Tensor:
+    """(1 - cos(angle between the cup axis and straight down)) / 2, in [0, 1]."""
+    return (1 + axis[..., 2]) / 2
+
+
+def jerk(action: torch.Tensor, previous: torch.Tensor) -> torch.Tensor:
+    """Mean squared change of the continuous action, scaled to [0, 1]."""
+    return ((action - previous) ** 2).mean(dim=-1) / 4
+
+
+def tilt(up: torch.Tensor, initial_up: torch.Tensor) -> torch.Tensor:
+    """(1 - cos(angle between the object's up axis now and at the start)) / 2, in [0, 1]."""
+    return (1 - (up * initial_up).sum(-1).clamp(-1, 1)) / 2

@@ -1,0 +1,175 @@
+"""Write the UF850 + suction cup URDF from UFACTORY's public kinematic facts.
+
+No UF850 description installs offline, so the arm is authored here from the joint origins,
+limits, masses and link extents in UFACTORY's public xarm_ros2 description (BSD-3): primitive
+boxes and cylinders, sized to each link's extents and trimmed where neighbours would touch in
+normal poses. Run ``python -m maniskill_hybrid.robots.build_uf850_urdf`` to regenerate the
+committed file; a test checks that the committed file equals this output.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+URDF_PATH = Path(__file__).parent / "descriptions" / "uf850" / "uf850_suction.urdf"
+SPEED_LIMIT = 3.14  # rad/s, every joint (UF850 datasheet: 180 deg/s)
+
+# Suction cup: a cylindrical body and a narrower bellow, along the flange's +z.
+CUP_BODY = (0.022, 0.040)  # radius, length
+CUP_BELLOW = (0.016, 0.020)
+CUP_LENGTH = CUP_BODY[1] + CUP_BELLOW[1]
+
+
+@dataclass
+class Joint:
+    name: str
+    parent: str
+    child: str
+    xyz: tuple[float, float, float]
+    rpy: tuple[float, float, float]
+    lower: float
+    upper: float
+    effort: float
+
+
+@dataclass
+class Link:
+    name: str
+    mass: float
+    com: tuple[float, float, float]
+    # Boxes as (min xyz, max xyz) in the link frame; cylinders as (radius, z0, z1).
+    boxes: list[tuple[tuple[float, float, float], tuple[float, float, float]]] = field(default_factory=list)
+    cylinders: list[tuple[float, float, float]] = field(default_factory=list)
+    color: str = "white"
+
+
+TWO_PI = 6.283185307179586
+JOINTS = [
+    Joint("joint1", "link_base", "link1", (0, 0, 0.364), (0, 0, 0), -TWO_PI, TWO_PI, 200),
+    Joint("joint2", "link1", "link2", (0, 0, 0), (1.5708, -1.5708, 0), -2.3038, 2.3038, 200),
+    Joint("joint3", "link2", "link3", (0.39, 0, 0), (-3.1416, 0, -1.5708), -4.2237, 0.0611, 90),
+    Joint("joint4", "link3", "link4", (0.15, 0.426, 0), (-1.5708, 0, 0), -TWO_PI, TWO_PI, 68),
+    Joint("joint5", "link4", "link5", (0, 0, 0), (-1.5708, 0, 0), -2.1642, 2.1642, 19),
+    Joint("joint6", "link5", "link6", (0, -0.09, 0), (1.5708, 0, 0), -TWO_PI, TWO_PI, 19),
+]
+
+# Extents from the public description, slightly trimmed so that links two apart do not
+# overlap at rest (adjacent links never collide in PhysX articulations).
+LINKS = [
+    Link("link_base", 2.268, (0, 0, 0.0857), cylinders=[(0.095, 0.0, 0.18)], color="grey"),
+    Link("link1", 4.807, (0, 0.0138, -0.0206), boxes=[((-0.06, -0.06, -0.175), (0.06, 0.06, 0.06))],
+         cylinders=[(0.06, -0.06, 0.06)]),
+    Link("link2", 3.28, (0.3234, 0, 0.0076), boxes=[((0.0, -0.05, 0.0), (0.39, 0.05, 0.10))],
+         cylinders=[(0.06, 0.0, 0.11)]),
+    Link("link3", 2.237, (0.1288, 0.1134, 0.0098), boxes=[((-0.04, -0.045, -0.04), (0.19, 0.05, 0.05)),
+                                                          ((0.105, 0.05, -0.04), (0.19, 0.16, 0.05))]),
+    Link("link4", 2.041, (0.0003, -0.0383, -0.1019), boxes=[((-0.04, -0.04, -0.26), (0.04, 0.04, -0.03))],
+         cylinders=[(0.045, -0.03, 0.03)], color="grey"),
+    Link("link5", 1.385, (0, -0.0153, -0.0010), boxes=[((-0.04, -0.055, -0.045), (0.04, 0.04, 0.04))]),
+    Link("link6", 0.225, (0.0005, -0.0003, -0.0142), cylinders=[(0.04, -0.028, 0.0)], color="grey"),
+]
+
+
+def _f(values) -> str:
+    return " ".join(f"{v:.6g}" for v in values)
+
+
+def _box_inertia(mass: float, size: tuple[float, float, float]) -> tuple[float, float, float]:
+    x, y, z = size
+    return (mass * (y * y + z * z) / 12, mass * (x * x + z * z) / 12, mass * (x * x + y * y) / 12)
+
+
+def _link_xml(link: Link) -> str:
+    # Inertia of the bounding box of all shapes: a sound, positive-definite estimate.
+    lo = [min([b[0][i] for b in link.boxes] + [(-c[0] if i < 2 else c[1]) for c in link.cylinders]) for i in range(3)]
+    hi = [max([b[1][i] for b in link.boxes] + [(c[0] if i < 2 else c[2]) for c in link.cylinders]) for i in range(3)]
+    ixx, iyy, izz = _box_inertia(link.mass, tuple(h - lw for h, lw in zip(hi, lo)))
+    parts = [
+        f'  <link name="{link.name}">',
+        "    <inertial>",
+        f'      <origin xyz="{_f(link.com)}" rpy="0 0 0"/>',
+        f'      <mass value="{link.mass}"/>',
+        f'      <inertia ixx="{ixx:.6g}" ixy="0" ixz="0" iyy="{iyy:.6g}" iyz="0" izz="{izz:.6g}"/>',
+        "    </inertial>",
+    ]
+    shapes = []
+    for lo_b, hi_b in link.boxes:
+        centre = tuple((a + b) / 2 for a, b in zip(lo_b, hi_b))
+        size = tuple(b - a for a, b in zip(lo_b, hi_b))
+        shapes.append((centre, f'<box size="{_f(size)}"/>'))
+    for radius, z0, z1 in link.cylinders:
+        shapes.append(((0, 0, (z0 + z1) / 2), f'<cylinder radius="{radius}" length="{z1 - z0:.6g}"/>'))
+    for centre, geometry in shapes:
+        for tag in ("visual", "collision"):
+            parts.append(f"    <{tag}>")
+            parts.append(f'      <origin xyz="{_f(centre)}" rpy="0 0 0"/>')
+            parts.append(f"      <geometry>{geometry}</geometry>")
+            if tag == "visual":
+                parts.append(f'      <material name="{link.color}"/>')
+            parts.append(f"    </{tag}>")
+    parts.append("  </link>")
+    return "\n".join(parts)
+
+
+def _joint_xml(joint: Joint) -> str:
+    return "\n".join([
+        f'  <joint name="{joint.name}" type="revolute">',
+        f'    <parent link="{joint.parent}"/>',
+        f'    <child link="{joint.child}"/>',
+        f'    <origin xyz="{_f(joint.xyz)}" rpy="{_f(joint.rpy)}"/>',
+        '    <axis xyz="0 0 1"/>',
+        f'    <limit lower="{joint.lower}" upper="{joint.upper}" effort="{joint.effort}" velocity="{SPEED_LIMIT}"/>',
+        "  </joint>",
+    ])
+
+
+def _suction_xml() -> str:
+    """Cup link fixed at the flange (link6 origin, +z out) and a tip frame at its face."""
+    body_r, body_l = CUP_BODY
+    bellow_r, bellow_l = CUP_BELLOW
+    shapes = [((0, 0, body_l / 2), f'<cylinder radius="{body_r}" length="{body_l}"/>', "dark"),
+              ((0, 0, body_l + bellow_l / 2), f'<cylinder radius="{bellow_r}" length="{bellow_l}"/>', "black")]
+    parts = ['  <link name="suction_cup">', "    <inertial>", f'      <origin xyz="0 0 {CUP_LENGTH / 2}"/>',
+             '      <mass value="0.1"/>', '      <inertia ixx="3e-5" ixy="0" ixz="0" iyy="3e-5" iyz="0" izz="2e-5"/>',
+             "    </inertial>"]
+    for centre, geometry, color in shapes:
+        for tag in ("visual", "collision"):
+            parts.append(f"    <{tag}>")
+            parts.append(f'      <origin xyz="{_f(centre)}" rpy="0 0 0"/>')
+            parts.append(f"      <geometry>{geometry}</geometry>")
+            if tag == "visual":
+                parts.append(f'      <material name="{color}"/>')
+            parts.append(f"    </{tag}>")
+    parts.append("  </link>")
+    parts += ['  <joint name="suction_cup_joint" type="fixed">', '    <parent link="link6"/>',
+              '    <child link="suction_cup"/>', '    <origin xyz="0 0 0" rpy="0 0 0"/>', "  </joint>",
+              '  <link name="suction_tip"/>',
+              '  <joint name="suction_tip_joint" type="fixed">', '    <parent link="suction_cup"/>',
+              '    <child link="suction_tip"/>', f'    <origin xyz="0 0 {CUP_LENGTH}" rpy="0 0 0"/>', "  </joint>"]
+    return "\n".join(parts)
+
+
+def build_urdf() -> str:
+    """The full URDF text: base, six links, cup and tip."""
+    materials = "\n".join([
+        '  <material name="white"><color rgba="0.92 0.92 0.90 1"/></material>',
+        '  <material name="grey"><color rgba="0.55 0.56 0.58 1"/></material>',
+        '  <material name="dark"><color rgba="0.20 0.20 0.22 1"/></material>',
+        '  <material name="black"><color rgba="0.05 0.05 0.05 1"/></material>',
+    ])
+    body = [_link_xml(link) for link in LINKS] + [_joint_xml(joint) for joint in JOINTS]
+    return "\n".join(['<?xml version="1.0"?>',
+                      "<!-- Generated by maniskill_hybrid/robots/build_uf850_urdf.py; do not edit. -->",
+                      "<!-- Kinematics from UFACTORY's public xarm_ros2 description (BSD-3). -->",
+                      '<robot name="uf850_suction">', materials, *body, _suction_xml(), "</robot>", ""])
+
+
+def main() -> None:
+    URDF_PATH.parent.mkdir(parents=True, exist_ok=True)
+    URDF_PATH.write_text(build_urdf())
+    print(f"wrote {URDF_PATH}")
+
+
+if __name__ == "__main__":
+    main()

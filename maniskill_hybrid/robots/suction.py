@@ -1,0 +1,201 @@
+"""Suction-cup mechanics: ON attaches an object touching the cup, OFF lets it go.
+
+Contact forces read zero until shapes interpenetrate, so the gate is geometric: the nearest of
+the object's sampled surface points must lie within ``attach_distance`` of the tip, and the
+surface there must face the cup (its normal within ``max_angle_deg`` of the cup axis,
+reversed), as a real cup cannot seal on a face it meets edge-on.
+
+Two ways to hold what is attached, behind one interface:
+
+- ``"drive"`` (CPU): a PhysX drive with all limits zero is created between tip and object at
+  attach time and removed at release. The hold is rigid and the arm carries the load.
+- ``"kinematic"`` (CPU and GPU): drive setters are before-GPU-init and not batched, so a drive
+  cannot be toggled per env. Instead, before every physics substep the held objects are set to
+  the tip pose times the grasp offset, with the tip's velocities, under a batched mask.
+"""
+
+from __future__ import annotations
+
+import math
+
+import sapien
+import torch
+
+from mani_skill.utils.structs.pose import Pose
+
+from ..geometry import quat_conj, quat_mul, quat_rotate, quat_to_matrix
+from ..objects.pool import ObjectPool, take
+
+SUCTION_MODES = ("drive", "kinematic")
+
+
+class SuctionCup:
+    """Batched suction state and the attach / release logic for one arm."""
+
+    def __init__(
+        self,
+        env,
+        arm,
+        pool: ObjectPool,
+        mode: str,
+        attach_distance: float = 0.005,
+        max_angle_deg: float = 60.0,
+    ):
+        if mode not in SUCTION_MODES:
+            raise ValueError(f"Unknown suction mode {mode!r}; allowed: {SUCTION_MODES}")
+        if mode == "drive" and env.gpu_sim_enabled:
+            raise ValueError("suction mode 'drive' needs physx_cpu; use 'kinematic' under GPU simulation")
+        self.env, self.pool, self.mode = env, pool, mode
+        self.arm, self.tip = arm, arm.tip
+        self.attach_distance = attach_distance
+        self.min_cos = math.cos(math.radians(max_angle_deg))
+        n, dev = env.num_envs, env.device
+        self.held = torch.full((n,), -1, dtype=torch.long, device=dev)
+        """Pool index of the held object per env, -1 when nothing is held."""
+        self.released = torch.zeros(n, dtype=torch.bool, device=dev)
+        """True once an object has been let go in this episode."""
+        self.command = torch.zeros(n, device=dev)
+        """The last suction command (0/1, or the raw value of a flat action)."""
+        self.grasp_pose = torch.zeros((n, 7), device=dev)
+        """Held object's pose in the tip frame (p, wxyz)."""
+        self.grasp_pose[:, 3] = 1
+        self._drives: dict[int, sapien.physx.PhysxDriveComponent] = {}
+
+    @property
+    def attached(self) -> torch.Tensor:
+        return self.held >= 0
+
+    # -- lifecycle ------------------------------------------------------------------------------
+    def reset(self, env_idx: torch.Tensor) -> None:
+        for i in env_idx.tolist():
+            self._remove_drive(i)
+        self.held[env_idx] = -1
+        self.released[env_idx] = False
+        self.command[env_idx] = 0
+        self.grasp_pose[env_idx] = torch.tensor([0, 0, 0, 1, 0, 0, 0], dtype=torch.float32, device=self.grasp_pose.device)
+
+    def apply(self, on: torch.Tensor, command: torch.Tensor, candidates: torch.Tensor) -> None:
+        """Act on a command before the physics of a control step.
+
+        ``on`` [N] bool, ``command`` [N] the raw command (for the observation), ``candidates``
+        [N, A] the pool indices that may be picked up (the objects on the table).
+        """
+        self.command = command.to(self.command.dtype)
+        release = ~on & self.attached
+        if release.any():
+            for i in torch.nonzero(release).flatten().tolist():
+                self._remove_drive(i)
+            self.held[release] = -1
+            self.released |= release
+        want = on & ~self.attached
+        if want.any():
+            self._try_attach(want, candidates)
+
+    def _try_attach(self, want: torch.Tensor, candidates: torch.Tensor) -> None:
+        tip = self.arm.tip_raw_pose()
+        # Cheap pre-test on bounding spheres: most commands come far from every object.
+        n, num = candidates.shape
+        poses = torch.stack([self.pool.raw_pose_of(candidates[:, a]) for a in range(num)], dim=1)  # [N, A, 7]
+        radius = torch.linalg.norm(
+            torch.stack([take(self.pool.half_extents, candidates[:, a]) for a in range(num)], dim=1), dim=-1
+        )
+        centre_gap = torch.linalg.norm(poses[..., :3] - tip[:, None, :3], dim=-1) - radius
+        near = want[:, None] & (centre_gap <= self.attach_distance)  # [N, A]
+        if not near.any():
+            return
+        axis = quat_to_matrix(tip[:, 3:])[:, :, 2]
+        best_dist = torch.full((n,), float("inf"), device=tip.device)
+        best = torch.full((n,), -1, dtype=torch.long, device=tip.device)
+        for a in torch.nonzero(near.any(dim=0)).flatten().tolist():
+            index = candidates[:, a]
+            points, normals = self.pool.surface_of(index, poses[:, a], normals=True)
+            dist = torch.linalg.norm(points - tip[:, None, :3], dim=-1)  # [N, P]
+            facing = (normals * -axis[:, None, :]).sum(-1) >= self.min_cos
+            nearest = torch.where(facing, dist, torch.full_like(dist, float("inf"))).min(dim=1).values
+            better = near[:, a] & (nearest < best_dist)
+            best_dist = torch.where(better, nearest, best_dist)
+            best = torch.where(better, index, best)
+        grab = best_dist <= self.attach_distance
+        for i in torch.nonzero(grab).flatten().tolist():
+            k = int(best[i])
+            obj = poses[i, (candidates[i] == k).nonzero()[0, 0]]
+            q_inv = quat_conj(tip[i, 3:])
+            rel_p = quat_rotate(q_inv, obj[:3] - tip[i, :3])
+            rel_q = quat_mul(q_inv, obj[3:])
+            self.grasp_pose[i] = torch.cat([rel_p, rel_q])
+            self.held[i] = k
+            if self.mode == "drive":
+                self._create_drive(i, k)
+
+    # -- holding --------------------------------------------------------------------------------
+    def _create_drive(self, env_i: int, k: int) -> None:
+        sub_scene = self.env.scene.sub_scenes[env_i]
+        tip_body = self.tip._objs[env_i]
+        obj_body = self.pool.actors[k]._bodies[env_i if self.env.num_envs > 1 else 0]
+        g = self.grasp_pose[env_i].cpu().numpy()
+        drive = sub_scene.create_drive(tip_body, sapien.Pose(p=g[:3], q=g[3:]), obj_body, sapien.Pose())
+        for setter in (drive.set_limit_x, drive.set_limit_y, drive.set_limit_z):
+            setter(0, 0)
+        drive.set_limit_twist(0, 0)
+        drive.set_limit_cone(0, 0)
+        self._drives[env_i] = drive
+
+    def _remove_drive(self, env_i: int) -> None:
+        drive = self._drives.pop(env_i, None)
+        if drive is not None:
+            drive.entity.remove_component(drive)
+
+    def before_substep(self) -> None:
+        """Kinematic hold: move held objects with the tip (batched over envs)."""
+        if self.mode != "kinematic" or not self.attached.any():
+            return
+        tip = self.arm.tip_raw_pose()
+        q = quat_mul(tip[:, 3:], self.grasp_pose[:, 3:])
+        p = tip[:, :3] + quat_rotate(tip[:, 3:], self.grasp_pose[:, :3])
+        lin = self.tip.linear_velocity
+        ang = self.tip.angular_velocity
+        lin = lin + torch.cross(ang, p - tip[:, :3], dim=-1)
+        for k, actor in enumerate(self.pool.actors):
+            mask = self.held == k
+            if not mask.any():
+                continue
+            if self.env.num_envs == 1:
+                actor.set_pose(Pose.create_from_pq(p, q))
+                actor.set_linear_velocity(lin)
+                actor.set_angular_velocity(ang)
+                continue
+            raw = actor.pose.raw_pose.clone()
+            raw[mask] = torch.cat([p, q], dim=-1)[mask]
+            v = actor.linear_velocity.clone()
+            w = actor.angular_velocity.clone()
+            v[mask], w[mask] = lin[mask], ang[mask]
+            actor.set_pose(Pose.create(raw))
+            actor.set_linear_velocity(v)
+            actor.set_angular_velocity(w)
+        if self.env.gpu_sim_enabled:
+            self.env.scene.px.gpu_apply_rigid_dynamic_data()
+
+    # -- state ----------------------------------------------------------------------------------
+    def get_state(self) -> dict[str, torch.Tensor]:
+        return {
+            "held": self.held.clone(),
+            "released": self.released.clone(),
+            "command": self.command.clone(),
+            "grasp_pose": self.grasp_pose.clone(),
+        }
+
+    def set_state(self, state: dict[str, torch.Tensor], env_idx: torch.Tensor | None = None) -> None:
+        """Restore the suction state; drives are re-created to match on CPU."""
+        if env_idx is None:
+            env_idx = torch.arange(self.env.num_envs, device=self.held.device)
+        for i in env_idx.tolist():
+            self._remove_drive(i)
+        held = torch.as_tensor(state["held"], device=self.held.device).long()
+        self.held[env_idx] = held[: len(env_idx)] if held.shape[0] == len(env_idx) else held[env_idx]
+        for key, dst in (("released", self.released), ("command", self.command), ("grasp_pose", self.grasp_pose)):
+            src = torch.as_tensor(state[key], device=dst.device).to(dst.dtype)
+            dst[env_idx] = src[: len(env_idx)] if src.shape[0] == len(env_idx) else src[env_idx]
+        if self.mode == "drive":
+            for i in env_idx.tolist():
+                if int(self.held[i]) >= 0:
+                    self._create_drive(i, int(self.held[i]))

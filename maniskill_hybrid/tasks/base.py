@@ -1,0 +1,435 @@
+"""The scene, robot, objects, suction, observation, termination and reward of every task.
+
+Each task file (reach.py, pick.py, move.py, put.py) adds only its goal, its success test and
+which reward stages it uses; everything they share lives here.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+import sapien
+import torch
+
+from mani_skill.envs.sapien_env import BaseEnv
+from mani_skill.sensors.camera import CameraConfig
+from mani_skill.utils import sapien_utils
+from mani_skill.utils.scene_builder.table import TableSceneBuilder
+from mani_skill.utils.structs.pose import Pose
+from mani_skill.utils.structs.types import GPUMemoryConfig, SimConfig
+
+from .. import rewards
+from ..contacts import ContactMonitor
+from ..objects.catalog import load_catalog
+from ..geometry import quat_to_matrix
+from ..objects.pool import ObjectPool, take
+from ..robots import DEFAULT_ROBOT, ROBOTS, SuctionArm, resolve_robot
+from ..robots.suction import SUCTION_MODES, SuctionCup
+from ..spaces import ACTION_FORMATS, action_spaces, parse_action
+from .configs import ROBOT_TASK_CONFIGS, RobotTaskConfig
+
+FAIL_REASONS = ("none", "arm_table_contact", "self_collision", "joint_limit", "object_out_of_workspace")
+"""``info["fail_reason"]`` is an index into this tuple (0 = not failed)."""
+TABLE_HEIGHT = 0.9196429
+"""ManiSkill's table top is z = 0; the floor lies this far below."""
+HISTORY = 3
+"""Joint positions j_{t-2:t} and previous actions a_{t-2:t} in the observation."""
+
+
+class HybridTaskEnv(BaseEnv):
+    """Base of the hybrid suction tasks; not registered itself."""
+
+    SUPPORTED_ROBOTS: ClassVar[list[str]] = sorted(ROBOTS) + sorted(cls.uid for cls in ROBOTS.values())
+    SUPPORTED_REWARD_MODES = rewards.REWARD_MODES
+    agent: SuctionArm
+
+    max_episode_steps: ClassVar[int] = 100
+    uses_transport: ClassVar[bool] = True
+    """Whether the task has the transport stage (False for Reach)."""
+    joint_limit_margin: ClassVar[float] = 0.02
+    """rad: a joint closer than this to a limit has left its allowable range (a failure)."""
+    goal_clearance: ClassVar[float] = 0.12
+    """m: goals on the table are drawn at least this far from the target's start."""
+
+    def __init__(
+        self,
+        *args,
+        robot_uids: str = DEFAULT_ROBOT,
+        object_split: str = "train",
+        num_distractors: int = 3,
+        pool_size: int | None = None,
+        robot_init_qpos_noise: float = 0.02,
+        suction_mode: str | None = None,
+        reward_weights: rewards.RewardWeights | dict | None = None,
+        action_space_format: str = "dict",
+        **kwargs,
+    ):
+        if not isinstance(robot_uids, str):
+            raise ValueError(f"robot_uids must be one robot name, got {robot_uids!r}")
+        uid = resolve_robot(robot_uids)
+        self.robot_short_name = next(k for k, v in ROBOTS.items() if v.uid == uid)
+        self.object_specs = load_catalog(object_split)
+        self.object_split = object_split
+        if not isinstance(num_distractors, int) or num_distractors < 0:
+            raise ValueError(f"num_distractors must be a non-negative int, got {num_distractors!r}")
+        self.num_distractors = num_distractors
+        self.pool_size = pool_size if pool_size is not None else max(num_distractors + 1, min(8, len(self.object_specs)))
+        if self.pool_size < num_distractors + 1:
+            raise ValueError(f"pool_size ({self.pool_size}) must be at least num_distractors + 1 ({num_distractors + 1})")
+        if suction_mode is not None and suction_mode not in SUCTION_MODES:
+            raise ValueError(f"Unknown suction_mode {suction_mode!r}; allowed: {SUCTION_MODES}")
+        self._suction_mode = suction_mode
+        if action_space_format not in ACTION_FORMATS:
+            raise ValueError(f"Unknown action_space_format {action_space_format!r}; allowed: {ACTION_FORMATS}")
+        self.action_space_format = action_space_format
+        self.reward_weights = rewards.RewardWeights.from_any(reward_weights)
+        self.robot_init_qpos_noise = robot_init_qpos_noise
+        self.task_cfg: RobotTaskConfig = ROBOT_TASK_CONFIGS[uid]
+        super().__init__(*args, robot_uids=uid, **kwargs)
+        self.single_action_space, self.action_space = action_spaces(self.agent.dof, self.num_envs, action_space_format)
+
+    # ------------------------------------------------------------------------------------------
+    # Simulation and cameras
+    # ------------------------------------------------------------------------------------------
+    @property
+    def _default_sim_config(self):
+        return SimConfig(
+            sim_freq=100,
+            control_freq=20,
+            gpu_memory_config=GPUMemoryConfig(
+                max_rigid_contact_count=2**21, max_rigid_patch_count=2**19, found_lost_pairs_capacity=2**25
+            ),
+        )
+
+    @property
+    def _default_sensor_configs(self):
+        pose = sapien_utils.look_at(eye=[0.35, 0, 0.55], target=[-0.165, 0, 0.0])
+        return [CameraConfig("base_camera", pose, 128, 128, np.pi / 2, 0.01, 100)]
+
+    @property
+    def _default_human_render_camera_configs(self):
+        pose = sapien_utils.look_at(eye=[0.3, 0.55, 0.5], target=[-0.2, 0.0, 0.05])
+        return CameraConfig("render_camera", pose, 512, 512, 1.0, 0.01, 100)
+
+    # ------------------------------------------------------------------------------------------
+    # Loading
+    # ------------------------------------------------------------------------------------------
+    def _load_agent(self, options: dict):
+        super()._load_agent(options, sapien.Pose(p=list(self.task_cfg.base_pose)))
+
+    def _load_scene(self, options: dict):
+        self.table_scene = TableSceneBuilder(self, robot_init_qpos_noise=self.robot_init_qpos_noise)
+        self.table_scene.build()
+        self.pool = ObjectPool(
+            self, self.object_specs, self.pool_size, self.num_distractors + 1, floor_z=-TABLE_HEIGHT
+        )
+        self.pool.build(self._batched_episode_rng)
+        self.goal_site = self._build_goal_site()
+        if self.goal_site is not None:
+            self._hidden_objects.append(self.goal_site)
+        mode = self._suction_mode or ("kinematic" if self.gpu_sim_enabled else "drive")
+        self.suction = SuctionCup(self, self.agent, self.pool, mode)
+        self.contacts = ContactMonitor(
+            self,
+            self.agent.robot,
+            self.agent.base_link_names,
+            (self.agent.cup_link_name, self.agent.tip_link_name),
+            [self.table_scene.table, self.table_scene.ground],
+            self.pool,
+        )
+        self._init_task_buffers()
+
+    def _build_goal_site(self):
+        """A visual-only goal marker, or None. Tasks override."""
+        return None
+
+    def _marker_position(self, goal: torch.Tensor) -> torch.Tensor:
+        """Where the goal marker is drawn for a goal position (the goal itself by default)."""
+        return goal
+
+    def _init_task_buffers(self) -> None:
+        n, dof, dev = self.num_envs, self.agent.dof, self.device
+        self.goal_pos = torch.zeros((n, 3), device=dev)
+        self.initial_up = torch.zeros((n, 3), device=dev)
+        self.initial_up[:, 2] = 1
+        self.initial_obj_pos = torch.zeros((n, 3), device=dev)
+        self._qpos_history = torch.zeros((n, HISTORY - 1, dof), device=dev)
+        self._action_history = torch.zeros((n, HISTORY - 1, dof + 1), device=dev)
+        self._current_action = torch.zeros((n, dof + 1), device=dev)
+        self._prev_potential = torch.zeros((n, 2), device=dev)
+        self._next_potential = torch.zeros((n, 2), device=dev)
+        cfg = self.task_cfg
+        self._ws_low = torch.tensor(cfg.workspace_low, device=dev)
+        self._ws_high = torch.tensor(cfg.workspace_high, device=dev)
+        limits = self.agent.robot.get_qlimits()[0].to(dev)
+        self._q_low = limits[:, 0] + self.joint_limit_margin
+        self._q_high = limits[:, 1] - self.joint_limit_margin
+
+    # ------------------------------------------------------------------------------------------
+    # Episode initialization
+    # ------------------------------------------------------------------------------------------
+    def _initialize_episode(self, env_idx: torch.Tensor, options: dict):
+        with torch.device(self.device):
+            b = len(env_idx)
+            rng = self._batched_episode_rng
+            idx = env_idx.cpu().numpy()
+            home = np.asarray(self.agent.home_qpos, dtype=np.float32)
+            noise = np.stack([rng[i].normal(0, self.robot_init_qpos_noise, home.shape) for i in idx])
+            qpos = torch.as_tensor(home + noise, dtype=torch.float32)
+            self.agent.reset(qpos)
+            self.agent.robot.set_pose(sapien.Pose(p=list(self.task_cfg.base_pose)))
+            self.suction.reset(env_idx)
+
+            chosen = self.pool.deal(env_idx, rng)
+            half = self.pool.half_extents[env_idx[:, None], chosen]  # [b, A, 3]
+            radius = self.pool.footprint_radius[env_idx[:, None], chosen].cpu().numpy()
+            xy = np.zeros((b, self.pool.num_active, 2), np.float32)
+            goals = np.zeros((b, 3), np.float32)
+            for j, i in enumerate(idx):
+                xy[j], goals[j] = self._sample_layout(rng[i], radius[j], half[j].cpu().numpy())
+            yaw = torch.as_tensor(np.stack([rng[i].uniform(-np.pi, np.pi, self.pool.num_active) for i in idx]))
+            self.pool.place(env_idx, torch.as_tensor(xy), yaw.float())
+            self.pool.randomize_physics(env_idx, rng)
+
+            self.goal_pos[env_idx] = torch.as_tensor(goals)
+            if self.goal_site is not None:
+                self.goal_site.set_pose(Pose.create_from_pq(self._marker_position(self.goal_pos[env_idx])))
+            target_half_z = half[:, 0, 2]
+            self.initial_obj_pos[env_idx] = torch.cat([torch.as_tensor(xy[:, 0]), target_half_z[:, None]], dim=1)
+            self.initial_up[env_idx] = torch.tensor([0.0, 0.0, 1.0])
+            self._qpos_history[env_idx] = qpos[:, None, :].expand(b, HISTORY - 1, -1)
+            self._action_history[env_idx] = 0
+            self._current_action[env_idx] = 0
+
+    def _sample_layout(self, rng: np.random.RandomState, radius: np.ndarray, half: np.ndarray):
+        """Target, goal and distractor positions for one env (numpy, that env's own RNG).
+
+        Distractors are placed by rejection so that no two footprints overlap and none covers
+        the goal; one that finds no free spot within 200 tries is placed at the last try's
+        spot's nearest free ring, which never happened with the default counts.
+        """
+        center = np.asarray(self.task_cfg.spawn_center)
+        extent = np.asarray(self.task_cfg.spawn_half_size)
+        target = center + rng.uniform(-extent, extent)
+        goal = self._sample_goal(rng, target, half[0])
+        placed = [(target, radius[0])]
+        keep_out = [(goal[:2], 0.05)] if self.uses_transport else []
+        xy = [target]
+        for a in range(1, len(radius)):
+            for _ in range(200):
+                cand = center + rng.uniform(-extent - 0.05, extent + 0.05)
+                clear = all(np.linalg.norm(cand - p) > r + radius[a] + 0.02 for p, r in placed)
+                clear &= all(np.linalg.norm(cand - p) > r + radius[a] for p, r in keep_out)
+                if clear:
+                    break
+            placed.append((cand, radius[a]))
+            xy.append(cand)
+        return np.stack(xy), goal
+
+    def _sample_goal(self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray) -> np.ndarray:
+        """The goal position for an episode; tasks override."""
+        raise NotImplementedError
+
+    def _sample_table_goal(self, rng, target_xy, target_half) -> np.ndarray:
+        """A goal on the table, in the spawn region, at least ``goal_clearance`` from the target."""
+        center = np.asarray(self.task_cfg.spawn_center)
+        extent = np.asarray(self.task_cfg.spawn_half_size)
+        for _ in range(200):
+            xy = center + rng.uniform(-extent, extent)
+            if np.linalg.norm(xy - target_xy) >= self.goal_clearance:
+                break
+        return np.array([xy[0], xy[1], target_half[2]], np.float32)
+
+    def reset(self, seed=None, options=None):
+        obs, info = super().reset(seed=seed, options=options)
+        env_idx = (options or {}).get("env_idx")
+        if env_idx is None:
+            self._prev_potential[:] = self._next_potential
+        else:
+            env_idx = torch.as_tensor(env_idx, device=self.device).long()
+            self._prev_potential[env_idx] = self._next_potential[env_idx]
+        return obs, info
+
+    # ------------------------------------------------------------------------------------------
+    # Stepping
+    # ------------------------------------------------------------------------------------------
+    def step(self, action):
+        parsed = parse_action(action, self.agent.dof, self.num_envs, self.device)
+        self.suction.apply(parsed.suction_on, parsed.suction_command, self.pool.chosen)
+        self._current_action = torch.cat([parsed.joint_vel, parsed.suction_command[:, None]], dim=1)
+        obs, reward, terminated, truncated, info = super().step(parsed.joint_vel)
+        # Histories move on only after the observation of this step was made from them.
+        self._qpos_history = torch.cat([self._qpos_history[:, 1:], self.agent.robot.get_qpos()[:, None]], dim=1)
+        self._action_history = torch.cat([self._action_history[:, 1:], self._current_action[:, None]], dim=1)
+        self._prev_potential = self._next_potential.clone()
+        return obs, reward, terminated, truncated, info
+
+    def _before_simulation_step(self):
+        self.suction.before_substep()
+
+    @property
+    def episode_limit(self) -> int:
+        spec = getattr(self, "spec", None)
+        limit = getattr(spec, "max_episode_steps", None) if spec is not None else None
+        return int(limit) if limit else self.max_episode_steps
+
+    # ------------------------------------------------------------------------------------------
+    # Evaluation: success, failure and every reward term
+    # ------------------------------------------------------------------------------------------
+    def evaluate(self) -> dict[str, Any]:
+        tip = self.agent.tip_raw_pose()
+        axis = quat_to_matrix(tip[:, 3:])[:, :, 2]
+        target = self.pool.chosen[:, 0]
+        obj = self.pool.raw_pose_of(target)
+        obj_vel = self.pool.velocity_of(target)
+        obj_rot = quat_to_matrix(obj[:, 3:])
+        points = self.pool.surface_of(target, obj, rotation=obj_rot)
+        gaps = points - tip[:, None, :3]
+        nearest = torch.linalg.norm(gaps, dim=-1).argmin(dim=1)
+        tip_to_surface = gaps[torch.arange(len(tip), device=self.device), nearest]
+        tip_to_object_dist = torch.linalg.norm(tip_to_surface, dim=-1)
+        is_grasped = self.suction.held == target
+        object_to_goal = self.goal_pos - obj[:, :3]
+        object_to_goal_dist = torch.linalg.norm(object_to_goal, dim=-1)
+        up = obj_rot[:, :, 2]
+
+        contacts = self.contacts.read(self.suction.held, target)
+        qpos = self.agent.robot.get_qpos()
+        joint_limit = ((qpos < self._q_low) | (qpos > self._q_high)).any(dim=1)
+        object_out = ((obj[:, :3] < self._ws_low) | (obj[:, :3] > self._ws_high)).any(dim=1)
+        tip_out = ((tip[:, :3] < self._ws_low) | (tip[:, :3] > self._ws_high)).any(dim=1)
+        fail_flags = [contacts.arm_table, contacts.self_collision, joint_limit, object_out]
+        fail = torch.stack(fail_flags).any(dim=0)
+        fail_reason = torch.zeros(len(tip), dtype=torch.long, device=self.device)
+        for code in range(len(fail_flags), 0, -1):
+            fail_reason = torch.where(fail_flags[code - 1], code, fail_reason)
+
+        state = dict(
+            tip=tip, axis=axis, obj=obj, obj_vel=obj_vel, is_grasped=is_grasped,
+            tip_to_object_dist=tip_to_object_dist, object_to_goal_dist=object_to_goal_dist, up=up,
+        )
+        success = self._success(state) & ~fail
+        terminated = success | fail
+
+        phi = torch.stack([
+            rewards.closeness(tip_to_object_dist),
+            is_grasped.float() * (0.5 + 0.5 * rewards.closeness(object_to_goal_dist)) if self.uses_transport
+            else torch.zeros_like(tip_to_object_dist),
+        ], dim=1)
+        self._next_potential = torch.where(terminated[:, None], torch.zeros_like(phi), phi)
+        potential_gain = self._next_potential - self._prev_potential
+        goal_dir = object_to_goal / object_to_goal_dist.clamp(min=1e-6)[:, None]
+        velocity = is_grasped.float() * ((obj_vel * goal_dir).sum(-1) / 0.5).clamp(-1, 1)
+        timeout = (self.elapsed_steps >= self.episode_limit) & ~terminated
+        terms = {
+            "approach": potential_gain[:, 0],
+            "transport": potential_gain[:, 1],
+            "velocity": velocity if self.uses_transport else torch.zeros_like(velocity),
+            "collision": (contacts.arm_table | contacts.self_collision | contacts.arm_object).float(),
+            "timeout": timeout.float(),
+            "inclination": rewards.inclination(axis),
+            "jerk": rewards.jerk(self._current_action[:, :-1], self._action_history[:, -1, :-1]),
+            "tilt": rewards.tilt(up, self.initial_up),
+            "workspace": (tip_out | object_out).float(),
+        }
+        info = dict(
+            success=success,
+            fail=fail,
+            fail_reason=fail_reason,
+            is_grasped=is_grasped,
+            suction_active=self.suction.attached,
+            tip_to_object_dist=tip_to_object_dist,
+            object_to_goal_dist=object_to_goal_dist,
+            arm_table_contact=contacts.arm_table,
+            self_collision=contacts.self_collision,
+            arm_object_contact=contacts.arm_object,
+            joint_limit=joint_limit,
+            object_out_of_workspace=object_out,
+            tip_out_of_workspace=tip_out,
+        )
+        info.update({f"reward_{k}": v for k, v in terms.items()})
+        self._obs_cache = dict(tip=tip, axis=axis, obj=obj, tip_to_surface=tip_to_surface, up=up, target=target)
+        return info
+
+    def _success(self, state: dict[str, torch.Tensor]) -> torch.Tensor:
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------------------------------
+    # Observation
+    # ------------------------------------------------------------------------------------------
+    def _get_obs_agent(self):
+        qpos = self.agent.robot.get_qpos()
+        return dict(
+            qpos_history=torch.cat([self._qpos_history, qpos[:, None]], dim=1).flatten(1),
+            joint_target=self.agent.controller._target_qpos.clone(),
+        )
+
+    def _get_obs_extra(self, info: dict):
+        c = self._obs_cache
+        tip_pos, obj_pos = c["tip"][:, :3], c["obj"][:, :3]
+        return dict(
+            tip_pos=tip_pos,
+            tip_axis=c["axis"],
+            tip_to_object=obj_pos - tip_pos,
+            tip_to_surface=c["tip_to_surface"],
+            object_to_goal=self.goal_pos - obj_pos,
+            tip_to_goal=self.goal_pos - tip_pos,
+            goal_pos=self.goal_pos.clone(),
+            object_half_extents=take(self.pool.half_extents, c["target"]),
+            object_up=c["up"],
+            suction=torch.stack(
+                [self.suction.attached.float(), self.suction.released.float(), self.suction.command], dim=1
+            ),
+            previous_actions=torch.cat([self._action_history, self._current_action[:, None]], dim=1).flatten(1),
+        )
+
+    # ------------------------------------------------------------------------------------------
+    # Reward
+    # ------------------------------------------------------------------------------------------
+    def compute_dense_reward(self, obs: Any, action: torch.Tensor, info: dict):
+        terms = {k: info[f"reward_{k}"] for k in rewards.STAGE_TERMS + rewards.PENALTY_TERMS}
+        return rewards.combine(terms, info["success"], self.reward_weights)
+
+    def compute_normalized_dense_reward(self, obs: Any, action: torch.Tensor, info: dict):
+        return self.compute_dense_reward(obs, action, info) / rewards.max_dense(self.reward_weights)
+
+    def compute_sparse_reward(self, obs: Any, action: torch.Tensor, info: dict):
+        return info["success"].float()
+
+    # ------------------------------------------------------------------------------------------
+    # State
+    # ------------------------------------------------------------------------------------------
+    def get_state_dict(self):
+        state = super().get_state_dict()
+        state["suction"] = self.suction.get_state()
+        state["task"] = dict(
+            goal_pos=self.goal_pos.clone(),
+            chosen=self.pool.chosen.clone(),
+            initial_up=self.initial_up.clone(),
+            qpos_history=self._qpos_history.clone(),
+            action_history=self._action_history.clone(),
+            current_action=self._current_action.clone(),
+            prev_potential=self._prev_potential.clone(),
+        )
+        return state
+
+    def set_state_dict(self, state: dict, env_idx: torch.Tensor | None = None):
+        state = dict(state)
+        suction = state.pop("suction", None)
+        task = state.pop("task", None)
+        super().set_state_dict(state, env_idx)
+        idx = torch.arange(self.num_envs, device=self.device) if env_idx is None else torch.as_tensor(env_idx, device=self.device).long()
+        if task is not None:
+            targets = dict(
+                goal_pos=self.goal_pos, chosen=self.pool.chosen, initial_up=self.initial_up,
+                qpos_history=self._qpos_history, action_history=self._action_history,
+                current_action=self._current_action, prev_potential=self._prev_potential,
+            )
+            for key, dst in targets.items():
+                src = torch.as_tensor(task[key], device=self.device).to(dst.dtype)
+                dst[idx] = src if src.shape[0] == len(idx) else src[idx]
+            if self.goal_site is not None:
+                self.goal_site.set_pose(Pose.create_from_pq(self._marker_position(self.goal_pos)))
+        if suction is not None:
+            self.suction.set_state(suction, idx)
