@@ -1,0 +1,1 @@
+"""Tests of hybrid_agents (a package, so test module names cannot clash with other test folders)."""

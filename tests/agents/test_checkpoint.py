@@ -1,0 +1,132 @@
+"""Run folders, checkpoints, resume, and refusals of bad checkpoints that overwrite nothing."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+import torch
+
+from hybrid_agents.algorithms import get_algorithm
+from hybrid_agents.checkpoint import REQUIRED_KEYS, CheckpointError, load_checkpoint
+from hybrid_agents.config import TrainConfig
+from hybrid_agents.envs import make_vector_env
+from hybrid_agents.evaluate import EvaluateConfig, run_evaluation
+from hybrid_agents.off_policy import train
+
+from .helpers import tiny_config
+
+
+def snapshot(run_dir: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(run_dir)): p.read_bytes() for p in sorted(run_dir.rglob("*")) if p.is_file()}
+
+
+def copy_run(run: Path, tmp_path: Path) -> Path:
+    target = tmp_path / "run"
+    shutil.copytree(run, target)
+    return target
+
+
+def test_run_folder_layout(trained_run: Path) -> None:
+    for name in ("config.json", "metrics.csv", "learning_curve.png", "estimation_bias.png", "checkpoints/last.pt", "checkpoints/best.pt"):
+        assert (trained_run / name).is_file(), name
+    config = TrainConfig.from_dict(json.loads((trained_run / "config.json").read_text()))
+    assert config.env_id == "HybridToyReach-v0" and config.algo.hidden_sizes == (32, 32)
+    names = {row["name"] for row in csv.DictReader(open(trained_run / "metrics.csv"))}
+    namespaces = {name.split("/")[0] for name in names}
+    assert namespaces == {"train", "eval", "losses", "time"}
+
+
+def test_checkpoint_contents(trained_run: Path) -> None:
+    checkpoint = load_checkpoint(trained_run)  # a run folder resolves to checkpoints/last.pt
+    assert set(REQUIRED_KEYS) <= set(checkpoint)
+    assert checkpoint["algorithm"] == "hybrid_td3"
+    assert checkpoint["counters"]["env_steps"] == 300 and checkpoint["counters"]["updates"] == 201
+    assert set(checkpoint["versions"]) == {"hybrid_agents", "torch", "gymnasium"}
+    assert checkpoint["normalizer"]["count"].item() > 300
+
+
+def test_algorithm_state_round_trip(trained_run: Path) -> None:
+    checkpoint = load_checkpoint(trained_run)
+    config = TrainConfig.from_dict(checkpoint["config"])
+    env = make_vector_env(config.env_id, 1, {})
+    copies = []
+    for seed in (0, 1):  # different seeds: everything that matters must come from the state
+        algo = get_algorithm("hybrid_td3")(env.obs_dim, env.spec, config.algo, "cpu", seed)
+        # A fresh load each: optimisers adopt the loaded moment tensors without copying them.
+        algo.load_state_dict(load_checkpoint(trained_run)["algorithm_state"])
+        copies.append(algo)
+    env.close()
+    from hybrid_agents.buffer import ReplayBufferSamples
+
+    batch = ReplayBufferSamples(torch.randn(16, 6), torch.rand(16, 2) * 2 - 1, torch.randint(2, (16,)), torch.randn(16), torch.randn(16, 6), torch.zeros(16))
+    stats = [algo.update(batch) for algo in copies]
+    assert stats[0] == stats[1]  # same optimiser moments, same noise RNG, same update count
+    for a, b in zip(copies[0].actor.parameters(), copies[1].actor.parameters(), strict=True):
+        assert torch.equal(a, b)
+
+
+def test_resume_continues_from_the_last_checkpoint(trained_run: Path, tmp_path: Path) -> None:
+    run = copy_run(trained_run, tmp_path)
+    summary = train(tiny_config(run, total_env_steps=500, save_buffer=True))
+    assert summary["env_steps"] == 500
+    checkpoint = load_checkpoint(run)
+    assert checkpoint["counters"]["env_steps"] == 500
+    # Without a saved buffer the resume refills learning_starts (100) transitions first:
+    # updates resume with the 100th of them, 101 updates over steps 400..500.
+    assert checkpoint["counters"]["updates"] == 201 + 101
+    assert (run / "config_resume_300.json").is_file()
+    rows = [(row["step"], row["name"]) for row in csv.DictReader(open(run / "metrics.csv"))]
+    assert len(rows) == len(set(rows))  # no duplicated segment after the resume
+    # A second resume finds the saved buffer and updates at once.
+    summary = train(tiny_config(run, total_env_steps=600, save_buffer=True))
+    assert load_checkpoint(run)["counters"]["updates"] == 302 + 100
+
+
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "not_a_dict"])
+def test_corrupt_checkpoint_is_refused_and_nothing_overwritten(trained_run: Path, tmp_path: Path, damage: str) -> None:
+    run = copy_run(trained_run, tmp_path)
+    last = run / "checkpoints" / "last.pt"
+    if damage == "garbage":
+        last.write_bytes(b"this is not a checkpoint")
+    elif damage == "truncated":
+        last.write_bytes(last.read_bytes()[:1000])
+    else:
+        torch.save({"weights": torch.zeros(2)}, last)
+    before = snapshot(run)
+    with pytest.raises(CheckpointError, match="last.pt"):
+        train(tiny_config(run, total_env_steps=400))
+    with pytest.raises(CheckpointError, match="last.pt"):
+        run_evaluation(EvaluateConfig(checkpoint=str(run), num_trials=2))
+    assert snapshot(run) == before
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"algorithm": "ddpg"}, "algorithm 'hybrid_td3', not 'ddpg'"),
+        ({"env_kwargs": '{"action_form": "tuple_per_mode"}'}, "does not fit this env"),
+        ({"env_kwargs": '{"num_modes": 3}'}, "does not fit this env"),
+        ({"env_id": "CartPole-v1"}, "belongs to env 'HybridToyReach-v0'"),
+    ],
+)
+def test_incompatible_resume_is_refused(trained_run: Path, tmp_path: Path, overrides: dict, message: str) -> None:
+    run = copy_run(trained_run, tmp_path)
+    before = snapshot(run)
+    with pytest.raises(CheckpointError, match=message):
+        train(tiny_config(run, total_env_steps=400, **overrides))
+    assert snapshot(run) == before
+
+
+def test_evaluate_refuses_other_spaces(trained_run: Path, tmp_path: Path) -> None:
+    with pytest.raises(CheckpointError, match="does not fit this env"):
+        run_evaluation(EvaluateConfig(checkpoint=str(trained_run), env_kwargs='{"num_modes": 3}', num_trials=2, output=str(tmp_path / "x.json")))
+    assert not (tmp_path / "x.json").exists()
+
+
+def test_missing_checkpoint() -> None:
+    with pytest.raises(CheckpointError, match="does not exist"):
+        load_checkpoint("/nonexistent/last.pt")

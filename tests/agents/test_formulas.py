@@ -1,0 +1,201 @@
+"""The critic target and the actor loss equal the paper's formulas on hand-built batches.
+
+Expected numbers are computed here in float64 numpy straight from the network weights,
+independently of the library's forward passes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from gymnasium import spaces
+
+from hybrid_agents.algorithms import DDPG, AlgorithmConfig, HybridTD3, TD3Greedy
+from hybrid_agents.buffer import ReplayBufferSamples
+from hybrid_agents.spaces import HybridActionSpec
+
+OBS_DIM, GAMMA = 4, 0.9
+
+SPACES = {
+    "K2_dict": spaces.Dict({"suction": spaces.Discrete(2), "joint_vel": spaces.Box(-1, 1, (3,))}),
+    "K3_tuple": spaces.Tuple((spaces.Discrete(3), spaces.Box(-1, 1, (2,)))),
+    "K3_per_mode": spaces.Tuple((spaces.Discrete(3), spaces.Tuple((spaces.Box(-1, 1, (2,)), spaces.Box(-1, 1, (1,)), spaces.Box(-1, 1, (2,)))))),
+}
+
+
+def np_linear_layers(module: torch.nn.Module) -> list[tuple[np.ndarray, np.ndarray]]:
+    return [(m.weight.detach().double().numpy(), m.bias.detach().double().numpy()) for m in module.modules() if isinstance(m, torch.nn.Linear)]
+
+
+def np_actor(actor: torch.nn.Module, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(pi_d [B, K], mu [B, C]): ReLU trunk, softmax head, tanh head."""
+    h = obs
+    for w, b in np_linear_layers(actor.trunk):
+        h = np.maximum(h @ w.T + b, 0.0)
+    (wd, bd), (wc, bc) = np_linear_layers(actor.discrete_head)[0], np_linear_layers(actor.continuous_head)[0]
+    logits = h @ wd.T + bd
+    probs = np.exp(logits - logits.max(1, keepdims=True))
+    return probs / probs.sum(1, keepdims=True), np.tanh(h @ wc.T + bc)
+
+
+def np_critic(critic: torch.nn.Module, member: int, obs: np.ndarray, a_c: np.ndarray, mode: int, mask: np.ndarray) -> np.ndarray:
+    """Q_member(s, a_c, mode) [B]; per-mode blocks see only the parameters of `mode`."""
+    one_hot = np.zeros((obs.shape[0], mask.shape[0]))
+    one_hot[:, mode] = 1.0
+    h = np.concatenate([obs, a_c * mask[mode], one_hot], axis=1)
+    layers = list(critic.layers)
+    for i, layer in enumerate(layers):
+        h = h @ layer.weight[member].detach().double().numpy() + layer.bias[member, 0].detach().double().numpy()
+        if i < len(layers) - 1:
+            h = np.maximum(h, 0.0)
+    return h[:, 0]
+
+
+def make_algorithm(cls: type[HybridTD3], space: spaces.Space, **config) -> HybridTD3:
+    spec = HybridActionSpec.from_space(space)
+    algo = cls(OBS_DIM, spec, AlgorithmConfig(gamma=GAMMA, hidden_sizes=(8, 8), **config), "cpu", seed=0)
+    with torch.no_grad():  # sharper logits, so pi_d is far from uniform and the weights matter
+        for actor in (algo.actor, algo.actor_target):
+            actor.discrete_head.weight.mul_(5.0)
+        # targets that differ from the online networks, so mixing them up would show
+        for p in list(algo.actor_target.parameters()) + list(algo.critic_target.parameters()):
+            p.add_(0.1 * torch.randn_like(p))
+    return algo
+
+
+def make_batch(spec: HybridActionSpec, batch: int = 6) -> ReplayBufferSamples:
+    g = torch.Generator().manual_seed(1)
+    return ReplayBufferSamples(
+        observations=torch.randn(batch, OBS_DIM, generator=g),
+        actions_continuous=torch.rand(batch, spec.continuous_dim, generator=g) * 2 - 1,
+        actions_discrete=torch.randint(spec.num_modes, (batch,), generator=g),
+        rewards=torch.randn(batch, generator=g),
+        next_observations=torch.randn(batch, OBS_DIM, generator=g),
+        terminations=torch.tensor([0.0, 1.0, 0.0, 0.0, 1.0, 0.0])[:batch],
+    )
+
+
+def smoothing_noise(algo: HybridTD3, shape: tuple[int, int]) -> np.ndarray:
+    """The noise the next target computation will draw, from a copy of its generator."""
+    g = torch.Generator().manual_seed(0)
+    g.set_state(algo.generator.get_state())
+    noise = torch.randn(shape, generator=g) * algo.config.target_noise
+    return noise.clamp(-algo.config.target_noise_clip, algo.config.target_noise_clip).double().numpy()
+
+
+@pytest.mark.parametrize("space_name", list(SPACES))
+def test_weighted_clipped_target(space_name: str) -> None:
+    algo = make_algorithm(HybridTD3, SPACES[space_name])
+    spec, batch = algo.spec, make_batch(algo.spec)
+    s2 = batch.next_observations.double().numpy()
+    noise = smoothing_noise(algo, (s2.shape[0], spec.continuous_dim))
+    probs, mu = np_actor(algo.actor_target, s2)
+    a_c = np.clip(mu + noise, -1.0, 1.0)
+    mask = spec.mode_mask().astype(np.float64)
+    q_min = np.stack([
+        np.minimum(np_critic(algo.critic_target, 0, s2, a_c, k, mask), np_critic(algo.critic_target, 1, s2, a_c, k, mask))
+        for k in range(spec.num_modes)
+    ], axis=1)  # fmt: skip
+    expected = batch.rewards.double().numpy() + GAMMA * (1 - batch.terminations.double().numpy()) * (probs * q_min).sum(1)
+    np.testing.assert_allclose(algo.critic_target_values(batch).numpy(), expected, rtol=1e-5, atol=1e-5)
+
+
+@pytest.mark.parametrize("space_name", list(SPACES))
+def test_actor_loss(space_name: str) -> None:
+    algo = make_algorithm(HybridTD3, SPACES[space_name])
+    spec, obs = algo.spec, make_batch(algo.spec).observations
+    s = obs.double().numpy()
+    probs, mu = np_actor(algo.actor, s)
+    mask = spec.mode_mask().astype(np.float64)
+    q_min = np.stack([np.minimum(np_critic(algo.critic, 0, s, mu, k, mask), np_critic(algo.critic, 1, s, mu, k, mask)) for k in range(spec.num_modes)], axis=1)
+    expected = -(probs * q_min).sum(1).mean()
+    loss, _ = algo.actor_loss(obs)
+    assert loss.item() == pytest.approx(expected, rel=1e-5, abs=1e-6)
+
+
+def test_critic_loss_is_the_sum_of_both_critics_mse() -> None:
+    algo = make_algorithm(HybridTD3, SPACES["K3_tuple"])
+    batch = make_batch(algo.spec)
+    with torch.no_grad():
+        state = algo.generator.get_state()
+        y = algo.critic_target_values(batch).double().numpy()
+        algo.generator.set_state(state)  # the update draws the same smoothing noise
+        s, a_c = batch.observations.double().numpy(), batch.actions_continuous.double().numpy()
+        mask = algo.spec.mode_mask().astype(np.float64)
+        q = np.stack([[np_critic(algo.critic, i, s[b : b + 1], a_c[b : b + 1], int(batch.actions_discrete[b]), mask)[0] for b in range(len(s))] for i in range(2)])
+    expected = ((q - y) ** 2).mean(1).sum()
+    stats = algo.update(batch)
+    assert stats["losses/critic_loss"] == pytest.approx(expected, rel=1e-5)
+
+
+def test_target_noise_touches_only_the_continuous_part() -> None:
+    algo = make_algorithm(HybridTD3, SPACES["K3_tuple"], target_noise=0.3, target_noise_clip=0.25)
+    s2 = make_batch(algo.spec).next_observations
+    with torch.no_grad():
+        logits, mu = algo.actor_target(s2)
+        probs, a_c = algo.target_policy(s2)
+    torch.testing.assert_close(probs, torch.softmax(logits, -1), rtol=0, atol=0)  # discrete part untouched
+    difference = a_c - mu
+    assert difference.abs().max() > 0  # noise was added ...
+    assert difference.abs().max() <= 0.25 + 1e-6  # ... clipped to target_noise_clip ...
+    assert a_c.abs().max() <= 1.0  # ... and a_c' stays in the action range
+
+
+def test_termination_zeroes_the_bootstrap_and_truncation_does_not() -> None:
+    """A truncated transition is stored with terminations = 0, so it keeps gamma * V(s')."""
+    algo = make_algorithm(HybridTD3, SPACES["K2_dict"], target_noise=0.0)
+    batch = make_batch(algo.spec, batch=2)._replace(rewards=torch.tensor([1.0, 1.0]), terminations=torch.tensor([1.0, 0.0]))
+    same_state = batch.next_observations[:1].repeat(2, 1)
+    batch = batch._replace(next_observations=same_state)
+    with torch.no_grad():
+        value = algo.target_value(same_state[:1]).item()
+        y = algo.critic_target_values(batch)
+    assert y[0].item() == pytest.approx(1.0)
+    assert y[1].item() == pytest.approx(1.0 + GAMMA * value, rel=1e-6)
+
+
+def test_greedy_variants_use_argmax_mode() -> None:
+    for cls, n_critics in ((TD3Greedy, 2), (DDPG, 1)):
+        algo = make_algorithm(cls, SPACES["K3_tuple"], target_noise=0.0 if cls is TD3Greedy else 0.2)
+        assert algo.critic.num_critics == n_critics
+        batch = make_batch(algo.spec)
+        s2 = batch.next_observations.double().numpy()
+        probs, mu = np_actor(algo.actor_target, s2)  # ddpg pins target_noise to 0
+        mask = algo.spec.mode_mask().astype(np.float64)
+        greedy = probs.argmax(1)
+        q = np.stack([[np_critic(algo.critic_target, i, s2[b : b + 1], mu[b : b + 1], int(greedy[b]), mask)[0] for b in range(len(s2))] for i in range(n_critics)])
+        expected = batch.rewards.numpy() + GAMMA * (1 - batch.terminations.numpy()) * q.min(0)
+        np.testing.assert_allclose(algo.critic_target_values(batch).numpy(), expected, rtol=1e-5, atol=1e-5)
+    assert DDPG(OBS_DIM, HybridActionSpec.from_space(SPACES["K2_dict"]), AlgorithmConfig(policy_delay=3), "cpu", 0).config.policy_delay == 1
+
+
+def test_delayed_actor_update_and_polyak_averaging() -> None:
+    algo = make_algorithm(HybridTD3, SPACES["K2_dict"], policy_delay=2, tau=0.1)
+    batch = make_batch(algo.spec)
+
+    def flat(module: torch.nn.Module) -> torch.Tensor:
+        return torch.cat([p.detach().reshape(-1).clone() for p in module.parameters()])
+
+    actor0, actor_target0, critic_target0 = flat(algo.actor), flat(algo.actor_target), flat(algo.critic_target)
+    stats = algo.update(batch)
+    assert "losses/actor_loss" not in stats
+    torch.testing.assert_close(flat(algo.actor), actor0, rtol=0, atol=0)
+    torch.testing.assert_close(flat(algo.critic_target), critic_target0, rtol=0, atol=0)
+    stats = algo.update(batch)
+    assert "losses/actor_loss" in stats
+    assert not torch.equal(flat(algo.actor), actor0)
+    torch.testing.assert_close(flat(algo.actor_target), 0.9 * actor_target0 + 0.1 * flat(algo.actor))
+    torch.testing.assert_close(flat(algo.critic_target), 0.9 * critic_target0 + 0.1 * flat(algo.critic))
+
+
+def test_exploration_samples_modes_and_adds_noise() -> None:
+    algo = make_algorithm(HybridTD3, SPACES["K3_tuple"], exploration_noise=0.2, discrete_epsilon=1.0)
+    obs = torch.randn(2000, OBS_DIM)
+    a_d, a_c = algo.act(obs)
+    greedy_d, mu = algo.act(obs, deterministic=True)
+    counts = torch.bincount(a_d, minlength=3).float() / len(a_d)
+    torch.testing.assert_close(counts, torch.full((3,), 1 / 3), atol=0.05, rtol=0)  # epsilon = 1: uniform modes
+    noise = (a_c - mu)[mu.abs() < 0.5]
+    assert 0.15 < noise.std().item() < 0.25 and a_c.abs().max() <= 1.0
+    torch.testing.assert_close(greedy_d, algo.actor(obs)[0].argmax(-1))
