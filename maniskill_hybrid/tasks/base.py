@@ -44,7 +44,9 @@ class HybridTaskEnv(BaseEnv):
     SUPPORTED_REWARD_MODES = rewards.REWARD_MODES
     agent: SuctionArm
 
-    max_episode_steps: ClassVar[int] = 100
+    max_episode_steps: int = 100
+    """The registered time limit. The time-out penalty falls on this step: an env wrapped with
+    another limit (``gym.make(..., max_episode_steps=N)``) should set this attribute to N."""
     uses_transport: ClassVar[bool] = True
     """Whether the task has the transport stage (False for Reach)."""
     joint_limit_margin: ClassVar[float] = 0.02
@@ -268,12 +270,6 @@ class HybridTaskEnv(BaseEnv):
     def _before_simulation_step(self):
         self.suction.before_substep()
 
-    @property
-    def episode_limit(self) -> int:
-        spec = getattr(self, "spec", None)
-        limit = getattr(spec, "max_episode_steps", None) if spec is not None else None
-        return int(limit) if limit else self.max_episode_steps
-
     # ------------------------------------------------------------------------------------------
     # Evaluation: success, failure and every reward term
     # ------------------------------------------------------------------------------------------
@@ -321,7 +317,7 @@ class HybridTaskEnv(BaseEnv):
         potential_gain = self._next_potential - self._prev_potential
         goal_dir = object_to_goal / object_to_goal_dist.clamp(min=1e-6)[:, None]
         velocity = is_grasped.float() * ((obj_vel * goal_dir).sum(-1) / 0.5).clamp(-1, 1)
-        timeout = (self.elapsed_steps >= self.episode_limit) & ~terminated
+        timeout = (self.elapsed_steps >= self.max_episode_steps) & ~terminated
         terms = {
             "approach": potential_gain[:, 0],
             "transport": potential_gain[:, 1],
@@ -401,35 +397,62 @@ class HybridTaskEnv(BaseEnv):
     # State
     # ------------------------------------------------------------------------------------------
     def get_state_dict(self):
+        """ManiSkill's sim and controller state plus suction and task state ([N, k] tensors)."""
         state = super().get_state_dict()
         state["suction"] = self.suction.get_state()
-        state["task"] = dict(
-            goal_pos=self.goal_pos.clone(),
-            chosen=self.pool.chosen.clone(),
-            initial_up=self.initial_up.clone(),
-            qpos_history=self._qpos_history.clone(),
-            action_history=self._action_history.clone(),
-            current_action=self._current_action.clone(),
-            prev_potential=self._prev_potential.clone(),
-        )
+        state["task"] = {key: value.reshape(self.num_envs, -1).clone() for key, value in self._task_state().items()}
         return state
+
+    def _task_state(self) -> dict[str, torch.Tensor]:
+        return dict(
+            goal_pos=self.goal_pos, chosen=self.pool.chosen, initial_up=self.initial_up,
+            qpos_history=self._qpos_history, action_history=self._action_history,
+            current_action=self._current_action, prev_potential=self._prev_potential,
+        )
 
     def set_state_dict(self, state: dict, env_idx: torch.Tensor | None = None):
         state = dict(state)
         suction = state.pop("suction", None)
         task = state.pop("task", None)
+        controller = state.get("controller")
         super().set_state_dict(state, env_idx)
         idx = torch.arange(self.num_envs, device=self.device) if env_idx is None else torch.as_tensor(env_idx, device=self.device).long()
+        if controller is not None:  # ManiSkill's set_state_dict leaves the PD targets as they were
+            target = torch.as_tensor(controller["target_qpos"], device=self.device).float()
+            ctrl = self.agent.controller
+            ctrl._target_qpos[idx] = target if target.shape[0] == len(idx) else target[idx]
+            ctrl.set_drive_targets(ctrl._target_qpos)
         if task is not None:
-            targets = dict(
-                goal_pos=self.goal_pos, chosen=self.pool.chosen, initial_up=self.initial_up,
-                qpos_history=self._qpos_history, action_history=self._action_history,
-                current_action=self._current_action, prev_potential=self._prev_potential,
-            )
-            for key, dst in targets.items():
+            for key, dst in self._task_state().items():
                 src = torch.as_tensor(task[key], device=self.device).to(dst.dtype)
-                dst[idx] = src if src.shape[0] == len(idx) else src[idx]
+                src = src if src.shape[0] == len(idx) else src[idx]
+                dst[idx] = src.reshape(len(idx), *dst.shape[1:])
             if self.goal_site is not None:
                 self.goal_site.set_pose(Pose.create_from_pq(self._marker_position(self.goal_pos)))
         if suction is not None:
             self.suction.set_state(suction, idx)
+
+    def set_state(self, state: torch.Tensor, env_idx: torch.Tensor | None = None):
+        """Restore a flat state vector: every part of ``get_state_dict``, suction and task too.
+
+        (ManiSkill's own version rebuilds only actors and articulations from the vector.)
+        """
+        self.set_state_dict(_unflatten_like(self._init_raw_state, torch.as_tensor(state)), env_idx)
+
+
+def _unflatten_like(template: dict, flat: torch.Tensor, start: int = 0) -> dict:
+    """Cut a flat [N, D] state back into the nested layout of ``template`` (insertion order,
+    as ManiSkill's ``flatten_state_dict`` writes it)."""
+
+    def cut(node, offset):
+        out = {}
+        for key, value in node.items():
+            if isinstance(value, dict):
+                out[key], offset = cut(value, offset)
+            else:
+                width = value.shape[-1] if value.dim() > 1 else 1
+                out[key] = flat[:, offset:offset + width] if value.dim() > 1 else flat[:, offset]
+                offset += width
+        return out, offset
+
+    return cut(template, start)[0]
