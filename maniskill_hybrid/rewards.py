@@ -8,14 +8,15 @@ Stage rewards (``r``):
 - ``transport``: progress of the held target toward the goal (zero until it is held).
 - ``velocity``: the held target's velocity along the goal direction, clipped, in [-1, 1].
 
-``approach`` and ``transport`` are written as potential differences,
-``r = phi(s') - phi(s)`` with ``phi(s') = 0`` when ``s'`` is terminal. The paper's episodes
-terminate on success; with positive "closeness" rewards an agent would then rather hover just
-short of success forever, and with termination on failure it would keep the shaping it had
-collected when it crashes. Potential differences with a zero terminal potential leave the
-optimal policy unchanged (Ng et al., 1999) while keeping the dense signal, so the one thing
-that pays at the end is the ``success`` bonus (an addition to the paper's nine terms, stated
-here and reported in ``info`` like the others).
+``approach`` and ``transport`` are written as potential differences, ``r = phi(s') - phi(s)``
+(Ng et al., 1999), and ``phi(s') = 0`` when ``s'`` is a failure. The paper's episodes
+terminate on success: with positive "closeness" rewards an agent would rather hover just short
+of success and keep collecting them, and with termination on failure it would keep the shaping
+it had gathered when it crashes. Potential differences pay nothing for hovering, a failure
+gives back all the shaping collected, and the ``success`` bonus (an addition to the paper's
+nine terms, stated here and reported in ``info`` like the others) pays for finishing.
+``transport`` counts from the first contact on (held, or held and released), so that Put's
+release at the goal keeps its value.
 
 Penalties (``c``, each in [0, 1]): ``collision`` (arm with table/floor, itself, other objects),
 ``timeout`` (the last step of an episode that ran out), ``inclination`` (cup axis away from
@@ -77,9 +78,9 @@ def combine(terms: dict[str, torch.Tensor], success: torch.Tensor, w: RewardWeig
     return total / w.scale
 
 
-def max_dense(w: RewardWeights) -> float:
-    """The dense reward of a success step without penalties: normalized_dense divides by it."""
-    return (w.success + w.approach + w.transport + w.velocity) / w.scale
+def success_reward(w: RewardWeights) -> float:
+    """The success bonus after scaling: normalized_dense divides by it (a success step ~ 1)."""
+    return w.success / w.scale
 
 
 def inclination(axis: torch.Tensor) -> torch.Tensor:

@@ -308,12 +308,15 @@ class HybridTaskEnv(BaseEnv):
         success = self._success(state) & ~fail
         terminated = success | fail
 
+        # Transport counts once contact has been established (held now, or held and let go):
+        # Put's release at the goal must not throw away the progress that led there.
+        contact_made = is_grasped | (self.suction.released & (self.suction.held < 0))
         phi = torch.stack([
             rewards.closeness(tip_to_object_dist),
-            is_grasped.float() * (0.5 + 0.5 * rewards.closeness(object_to_goal_dist)) if self.uses_transport
+            contact_made.float() * (0.5 + 0.5 * rewards.closeness(object_to_goal_dist)) if self.uses_transport
             else torch.zeros_like(tip_to_object_dist),
         ], dim=1)
-        self._next_potential = torch.where(terminated[:, None], torch.zeros_like(phi), phi)
+        self._next_potential = torch.where(fail[:, None], torch.zeros_like(phi), phi)
         potential_gain = self._next_potential - self._prev_potential
         goal_dir = object_to_goal / object_to_goal_dist.clamp(min=1e-6)[:, None]
         velocity = is_grasped.float() * ((obj_vel * goal_dir).sum(-1) / 0.5).clamp(-1, 1)
@@ -388,7 +391,7 @@ class HybridTaskEnv(BaseEnv):
         return rewards.combine(terms, info["success"], self.reward_weights)
 
     def compute_normalized_dense_reward(self, obs: Any, action: torch.Tensor, info: dict):
-        return self.compute_dense_reward(obs, action, info) / rewards.max_dense(self.reward_weights)
+        return self.compute_dense_reward(obs, action, info) / rewards.success_reward(self.reward_weights)
 
     def compute_sparse_reward(self, obs: Any, action: torch.Tensor, info: dict):
         return info["success"].float()

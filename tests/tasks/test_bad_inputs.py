@@ -1,0 +1,74 @@
+"""Bad input gets a clear error that names the bad value and the allowed ones."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from maniskill_hybrid.objects.catalog import AssetError, ObjectSpec
+
+from .conftest import make
+
+
+def test_unknown_robot_lists_supported():
+    with pytest.raises(ValueError, match=r"Unknown robot 'r2d2'.*uf850"):
+        make("HybridPick-v1", robot_uids="r2d2")
+
+
+def test_unknown_split_lists_allowed():
+    with pytest.raises(ValueError, match=r"'validation'.*train, unseen"):
+        make("HybridPick-v1", object_split="validation")
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(num_distractors=-1), "num_distractors"),
+        (dict(suction_mode="magnet"), "magnet"),
+        (dict(action_space_format="tuple"), "tuple"),
+        (dict(reward_weights={"bonus": 1}), "bonus"),
+        (dict(num_distractors=3, pool_size=2), "pool_size"),
+    ],
+)
+def test_bad_options(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        make("HybridReach-v1", **kwargs)
+
+
+@pytest.mark.parametrize(
+    "action, match",
+    [
+        ({"joint_vel": np.zeros(5, np.float32), "suction": 0}, r"shape \(5,\)"),
+        ({"joint_vel": np.zeros(6, np.float32), "suction": 2}, "0 \\(off\\) or 1 \\(on\\)"),
+        ({"joint_vel": np.full(6, np.nan, np.float32), "suction": 1}, "NaN"),
+        ({"joint_vel": np.zeros(6, np.float32)}, "keys"),
+        (np.zeros(4, np.float32), r"Flat action has shape \(4,\)"),
+        (np.array([0, 0, 0, np.nan, 0, 0, 1], np.float32), "NaN"),
+        ("go", "Unsupported action type"),
+    ],
+)
+def test_malformed_actions_raise(env_cache, action, match):
+    env = env_cache("HybridReach-v1")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=match):
+        env.step(action)
+
+
+def test_out_of_range_joint_velocities_are_clipped(env_cache):
+    env = env_cache("HybridReach-v1", obs_mode="state_dict")
+    env.reset(seed=0)
+    obs, *_ = env.step({"joint_vel": np.full(6, 5.0, np.float32), "suction": 0})
+    assert float(obs["extra"]["previous_actions"][0, -7:-1].max()) == 1.0
+
+
+def test_missing_mesh_asset_names_the_file(tmp_path):
+    spec = ObjectSpec("ghost", "ghost", "train", "mesh", visual_file="nope/visual.obj", collision_file="nope/parts.obj")
+    with pytest.raises(AssetError, match="nope/visual.obj"):
+        spec.mesh()
+
+
+def test_bad_object_spec_values():
+    with pytest.raises(ValueError, match="mass range"):
+        ObjectSpec("lead", "brick", "train", "box", (0.02, 0.02, 0.02), mass_range=(1.0, 5.0))
+    with pytest.raises(ValueError, match="split"):
+        ObjectSpec("x", "x", "test", "box", (0.02, 0.02, 0.02))

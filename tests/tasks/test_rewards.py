@@ -1,0 +1,121 @@
+"""Reward terms have the signs the paper's design asks for, and sum to the dense reward."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from maniskill_hybrid import rewards
+from maniskill_hybrid.expert import ScriptedExpert
+
+ZERO = {"joint_vel": np.zeros(6, np.float32), "suction": 0}
+TERMS = rewards.STAGE_TERMS + rewards.PENALTY_TERMS
+
+
+def test_dense_reward_is_the_weighted_sum_over_ten(env_cache):
+    env = env_cache("HybridPick-v1")
+    env.reset(seed=0)
+    expert = ScriptedExpert(env)
+    w = env.unwrapped.reward_weights
+    for _ in range(20):
+        _, reward, terminated, truncated, info = env.step(expert.act())
+        expected = sum(getattr(w, k) * info[f"reward_{k}"] for k in rewards.STAGE_TERMS)
+        expected = expected - sum(getattr(w, k) * info[f"reward_{k}"] for k in rewards.PENALTY_TERMS)
+        expected = (expected + w.success * info["success"].float()) / 10.0
+        assert torch.allclose(reward, expected, atol=1e-6)
+        if bool(terminated[0] or truncated[0]):
+            break
+
+
+def test_stage_rewards_follow_progress(env_cache):
+    env = env_cache("HybridPick-v1")
+    env.reset(seed=1)
+    phi_start = env.unwrapped._prev_potential[0].clone()
+    expert = ScriptedExpert(env)
+    approach, transport = [], []
+    while True:
+        _, _, terminated, truncated, info = env.step(expert.act())
+        approach.append(float(info["reward_approach"][0]))
+        transport.append(float(info["reward_transport"][0]))
+        if bool(terminated[0] or truncated[0]):
+            break
+    assert bool(info["success"][0])
+    assert sum(approach[:5]) > 0  # moving toward the target pays
+    assert max(transport) > 0  # attaching and carrying toward the goal pays
+    # Potential differences telescope: the episode collects phi(end) - phi(start) per stage.
+    phi_end = env.unwrapped._prev_potential[0]
+    assert abs(sum(approach) - float(phi_end[0] - phi_start[0])) < 1e-4
+    assert abs(sum(transport) - float(phi_end[1] - phi_start[1])) < 1e-4
+    assert float(phi_end[1]) > 0.75  # held, within 3 cm of the goal
+
+
+def test_failure_gives_back_the_shaping(env_cache):
+    env = env_cache("HybridReach-v1", num_distractors=0)
+    env.reset(seed=0)
+    phi_start = float(env.unwrapped._prev_potential[0, 0])
+    expert = ScriptedExpert(env)
+    gained = 0.0
+    for _ in range(6):
+        _, _, _, _, info = env.step(expert.act())
+        gained += float(info["reward_approach"][0])
+    assert gained > 0
+    # Crash into the table: the step that fails returns the approach potential.
+    while True:
+        _, _, terminated, _, info = env.step({"joint_vel": np.array([0, -1, 0, 0, 0, 0], np.float32), "suction": 0})
+        gained += float(info["reward_approach"][0])
+        if bool(terminated[0]):
+            break
+    assert bool(info["fail"][0])
+    assert abs(gained - (0.0 - phi_start)) < 1e-4  # the failure state's potential is zero
+
+
+def test_moving_away_is_penalised_by_approach(env_cache):
+    env = env_cache("HybridReach-v1", num_distractors=0)
+    env.reset(seed=0)
+    expert = ScriptedExpert(env)
+    for _ in range(8):
+        env.step(expert.act())
+    _, _, _, _, info = env.step({"joint_vel": np.array([0, 0.6, 0, 0, 0, 0], np.float32), "suction": 0})
+    assert float(info["reward_approach"][0]) < 0
+
+
+def test_penalties_are_non_negative_and_zero_at_rest_pointing_down(env_cache):
+    env = env_cache("HybridReach-v1", num_distractors=0)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(ZERO)
+    for key in rewards.PENALTY_TERMS:
+        assert float(info[f"reward_{key}"][0]) >= 0
+    assert float(info["reward_inclination"][0]) < 0.01  # home pose: cup points down
+    assert float(info["reward_jerk"][0]) == 0.0
+    assert float(info["reward_collision"][0]) == 0.0
+    _, _, _, _, info = env.step({"joint_vel": np.full(6, 0.8, np.float32), "suction": 0})
+    assert float(info["reward_jerk"][0]) > 0  # a sudden change of command
+
+
+def test_sparse_and_normalized_modes(env_cache):
+    env = env_cache("HybridReach-v1", reward_mode="sparse")
+    env.reset(seed=5)
+    expert = ScriptedExpert(env)
+    rewards_seen = []
+    for _ in range(100):
+        _, reward, terminated, _, info = env.step(expert.act())
+        rewards_seen.append(float(reward[0]))
+        if bool(terminated[0]):
+            break
+    assert rewards_seen[-1] == 1.0 and set(rewards_seen[:-1]) == {0.0}
+    dense = env_cache("HybridReach-v1", reward_mode="normalized_dense")
+    dense.reset(seed=5)
+    expert = ScriptedExpert(dense)
+    for _ in range(100):
+        _, reward, terminated, _, _ = dense.step(expert.act())
+        if bool(terminated[0]):
+            break
+    assert 0.9 < float(reward[0]) < 1.2  # a success step is ~1 in normalized_dense
+
+
+def test_weights_are_configurable_and_checked():
+    w = rewards.RewardWeights.from_any({"success": 20.0})
+    assert w.success == 20.0 and w.scale == 10.0
+    with pytest.raises(ValueError, match="bogus"):
+        rewards.RewardWeights.from_any({"bogus": 1.0})

@@ -1,0 +1,105 @@
+"""Each termination condition of the paper can be triggered, and is reported in info."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from maniskill_hybrid.tasks import FAIL_REASONS
+from maniskill_hybrid.expert import ScriptedExpert
+
+ZERO = {"joint_vel": np.zeros(6, np.float32), "suction": 0}
+
+
+def step_until(env, action, key, max_steps=60):
+    for _ in range(max_steps):
+        _, _, terminated, _, info = env.step(action)
+        if bool(info[key][0]):
+            return terminated, info
+    raise AssertionError(f"{key} never triggered")
+
+
+def set_qpos(env, qpos):
+    base = env.unwrapped
+    q = torch.as_tensor(qpos, dtype=torch.float32)[None]
+    base.agent.robot.set_qpos(q)
+    base.agent.controller._target_qpos = q.clone()
+    base.agent.controller.set_drive_targets(q)
+
+
+def test_arm_on_table_fails(env_cache):
+    env = env_cache("HybridReach-v1", num_distractors=0)
+    env.reset(seed=0)
+    # Joint 2 negative tips the arm forward, down onto the table.
+    terminated, info = step_until(env, {"joint_vel": np.array([0, -1, 0, 0, 0, 0], np.float32), "suction": 0}, "arm_table_contact")
+    assert bool(terminated[0]) and bool(info["fail"][0])
+    assert FAIL_REASONS[int(info["fail_reason"][0])] == "arm_table_contact"
+    assert float(info["reward_collision"][0]) == 1.0
+
+
+def test_self_collision_fails(env_cache):
+    env = env_cache("HybridReach-v1", num_distractors=0)
+    env.reset(seed=0)
+    # Fold the wrist back onto the forearm: the flange meets link 4 near q5 = 2.0 rad, before
+    # the joint's limit (2.16 rad).
+    set_qpos(env, [0.0, -0.387, -0.78, 0.0, 1.7, 0.0])
+    terminated, info = step_until(env, {"joint_vel": np.array([0, 0, 0, 0, 0.3, 0], np.float32), "suction": 0}, "self_collision")
+    assert bool(terminated[0])
+    assert FAIL_REASONS[int(info["fail_reason"][0])] == "self_collision"
+    assert float(info["reward_collision"][0]) == 1.0
+
+
+def test_joint_limit_fails(env_cache):
+    env = env_cache("HybridReach-v1", num_distractors=0)
+    env.reset(seed=0)
+    # Joint 1 turns +-2 pi: start near its upper limit and keep turning.
+    home = env.unwrapped.agent.home_qpos.copy()
+    home[0] = 6.0
+    set_qpos(env, home)
+    action = {"joint_vel": np.array([1, 0, 0, 0, 0, 0], np.float32), "suction": 0}
+    terminated, info = step_until(env, action, "joint_limit")
+    assert bool(terminated[0])
+    assert FAIL_REASONS[int(info["fail_reason"][0])] == "joint_limit"
+    for _ in range(5):
+        env.step(action)
+    target = env.unwrapped.agent.controller._target_qpos[0, 0]
+    assert float(target) <= 2 * np.pi + 1e-5  # the integrated target is clipped to the limit
+
+
+def test_object_leaving_workspace_fails(env_cache):
+    env = env_cache("HybridPick-v1")
+    base = env.unwrapped
+    env.reset(seed=0)
+    target = base.pool.actors[int(base.pool.chosen[0, 0])]
+    target.set_pose(_moved(target.pose, [0.0, 0.9, 0.0]))
+    _, _, terminated, _, info = env.step(ZERO)
+    assert bool(info["object_out_of_workspace"][0]) and bool(terminated[0])
+    assert FAIL_REASONS[int(info["fail_reason"][0])] == "object_out_of_workspace"
+
+
+def _moved(pose, offset):
+    from mani_skill.utils.structs.pose import Pose
+
+    return Pose.create_from_pq(pose.p + torch.tensor(offset), pose.q)
+
+
+def test_success_terminates(env_cache):
+    env = env_cache("HybridReach-v1")
+    env.reset(seed=5)
+    expert = ScriptedExpert(env)
+    for _ in range(100):
+        _, reward, terminated, truncated, info = env.step(expert.act())
+        if bool(terminated[0]) or bool(truncated[0]):
+            break
+    assert bool(info["success"][0]) and bool(terminated[0]) and not bool(info["fail"][0])
+
+
+def test_time_limit_truncates_with_timeout_penalty(env_cache):
+    env = env_cache("HybridReach-v1", num_distractors=0)
+    env.reset(seed=0)
+    for step in range(100):
+        _, _, terminated, truncated, info = env.step(ZERO)
+        assert not bool(terminated[0])
+        if step < 99:
+            assert float(info["reward_timeout"][0]) == 0.0 and not bool(truncated[0])
+    assert bool(truncated[0]) and float(info["reward_timeout"][0]) == 1.0
