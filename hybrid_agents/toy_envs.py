@@ -22,9 +22,10 @@ class HybridToyReach(gym.Env):
     """**Task**: bring the point within `radius` of the target, then press.
 
     **Modes**: 0 = move (uses the velocity), 1 = press, 2.. = idle distractors.
-    **Reward**: move: 10 x progress towards the disc of half the radius - 0.01 (no shaping
-    inside it, so pressing at once is optimal there); press inside the radius: +1
-    and the episode terminates with success; press outside: -0.1; idle: -0.05.
+    **Reward**: move: 10 x progress towards the disc of half the radius - 0.05 (no shaping
+    inside it); press inside the radius: +5 and the episode terminates with success; press
+    outside: -0.1; idle: -0.05. Pressing at once beats moving on inside the disc by
+    (1 - gamma) 5 + 0.05, a margin the critic can resolve.
     **Randomization**: start and target uniform in [-0.8, 0.8]^2, at least 0.4 apart.
     **Action forms**: "dict" {"mode": Discrete(K), "velocity": Box(2)}; "tuple"
     (Discrete(K), Box(2)); "tuple_per_mode" (Discrete(K), (Box(2) velocity, Box(1) press
@@ -96,10 +97,10 @@ class HybridToyReach(gym.Env):
             before = max(self._distance() - 0.5 * self.radius, 0.0)
             step = np.clip(velocity, -self.max_speed, self.max_speed)
             self._pos = np.clip(self._pos + step, -1.0, 1.0)
-            reward = 10.0 * (before - max(self._distance() - 0.5 * self.radius, 0.0)) - 0.01
+            reward = 10.0 * (before - max(self._distance() - 0.5 * self.radius, 0.0)) - 0.05
         elif mode == PRESS:
             success = self._distance() < self.radius and force > 0.0
-            reward = 1.0 if success else -0.1
+            reward = 5.0 if success else -0.1
         else:
             reward = -0.05
         info = {"success": success, "fail": False}

@@ -1,0 +1,40 @@
+"""Integration with the robot tasks: a few hundred steps on HybridReach-v1 and 2 evaluation
+episodes. Skipped cleanly when maniskill_hybrid (or its ManiSkill stack) cannot be imported."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from hybrid_agents.algorithms import AlgorithmConfig
+from hybrid_agents.evaluate import EvaluateConfig, run_evaluation
+from hybrid_agents.off_policy import train
+
+from .helpers import tiny_config
+
+
+def _robot_tasks_available() -> bool:
+    try:
+        import gymnasium as gym
+
+        import maniskill_hybrid  # noqa: F401
+
+        return "HybridReach-v1" in gym.registry
+    except Exception:
+        return False
+
+
+pytestmark = pytest.mark.skipif(not _robot_tasks_available(), reason="maniskill_hybrid robot tasks not importable")
+
+
+def test_train_and_evaluate_hybrid_reach(tmp_path: Path) -> None:
+    run = tmp_path / "reach"
+    config = tiny_config(run, env_id="HybridReach-v1", robot="uf850", object_split="train", total_env_steps=200, learning_starts=100, max_episode_steps=50, algo=AlgorithmConfig(hidden_sizes=(32, 32)))
+    summary = train(config)
+    assert summary["env_steps"] == 200 and summary["updates"] == 101
+    assert "eval/success_rate" in summary  # the task reports success
+    report = run_evaluation(EvaluateConfig(checkpoint=str(run), num_trials=2, object_split="unseen", output=str(tmp_path / "eval.json")))
+    assert report["object_split"] == "unseen" and report["num_episodes"] == 2
+    assert json.loads((tmp_path / "eval.json").read_text())["env_id"] == "HybridReach-v1"
