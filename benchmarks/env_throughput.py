@@ -12,11 +12,11 @@ import time
 from dataclasses import dataclass
 
 import gymnasium as gym
+import mani_skill.envs  # noqa: F401
 import numpy as np
 import tyro
 
 import maniskill_hybrid  # noqa: F401  (registers the tasks)
-import mani_skill.envs  # noqa: F401
 from maniskill_hybrid.tasks import TASK_IDS
 
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import torch
 
-
 # q (x) p = L(q) p and p (x) q = R(q) p; rotating v is q (x) v (x) q* = L(q) R(q)^T v. Building
 # L and R by one gather each keeps this to a handful of torch calls, which is what costs time
 # for the small batches of CPU simulation (~10 us against ~75 us for the 30-op textbook form).

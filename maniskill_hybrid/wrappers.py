@@ -11,7 +11,6 @@ tools on an env made with ``action_space_format="box"``.
 from __future__ import annotations
 
 import gymnasium as gym
-
 from mani_skill.utils.wrappers.record import RecordEpisode as ManiSkillRecordEpisode
 
 from .spaces import action_spaces, to_flat

@@ -102,7 +102,7 @@ class ObjectSpec:
         return path
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _mesh(spec: ObjectSpec) -> trimesh.Trimesh:
     if spec.kind == "box":
         return trimesh.creation.box(extents=[2 * d for d in spec.dims])
@@ -120,7 +120,7 @@ def _mesh(spec: ObjectSpec) -> trimesh.Trimesh:
     return mesh
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _surface_sample(spec: ObjectSpec, count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     mesh = spec.mesh()
     points, face_idx = trimesh.sample.sample_surface_even(mesh, count, seed=seed)
@@ -180,7 +180,7 @@ def _manifest_catalog() -> list[ObjectSpec] | None:
     return specs
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def full_catalog() -> tuple[ObjectSpec, ...]:
     """Every object: the committed mesh library when present, else the procedural shapes."""
     specs = _manifest_catalog()

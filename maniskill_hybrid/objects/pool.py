@@ -13,7 +13,6 @@ from __future__ import annotations
 import numpy as np
 import sapien
 import torch
-
 from mani_skill.utils.structs.actor import Actor
 from mani_skill.utils.structs.pose import Pose
 
@@ -137,7 +136,7 @@ class ObjectPool:
 
     def randomize_physics(self, env_idx: torch.Tensor, rng) -> None:
         """Draw mass and friction of the chosen objects (CPU: every episode; GPU: mass is fixed)."""
-        for j, i in enumerate(env_idx.cpu().numpy()):
+        for i in env_idx.cpu().numpy():
             for k in self.chosen[i].cpu().numpy():
                 spec = self.specs[self.spec_index[i, k]]
                 friction = float(rng[i].uniform(*spec.friction_range))

@@ -9,12 +9,11 @@ arm then lags behind it. This controller clips the integrated target to the limi
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 import torch
-
 from mani_skill.agents.controllers.pd_joint_pos import (
     PDJointPosController,
     PDJointPosControllerConfig,
@@ -24,7 +23,7 @@ from mani_skill.agents.controllers.pd_joint_pos import (
 class JointVelocityController(PDJointPosController):
     """Normalized action in [-1, 1] = jdot / jdot_max; the target integrates jdot * dt."""
 
-    config: "JointVelocityControllerConfig"
+    config: JointVelocityControllerConfig
 
     def _initialize_action_space(self):
         super()._initialize_action_space()

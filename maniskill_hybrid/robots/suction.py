@@ -20,7 +20,6 @@ import math
 
 import sapien
 import torch
-
 from mani_skill.utils.structs.pose import Pose
 
 from ..geometry import quat_conj, quat_mul, quat_rotate, quat_to_matrix

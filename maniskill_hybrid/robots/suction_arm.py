@@ -6,7 +6,6 @@ from typing import ClassVar
 
 import numpy as np
 import torch
-
 from mani_skill.agents.base_agent import BaseAgent
 from mani_skill.utils.structs import Link
 from mani_skill.utils.structs.pose import Pose

@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import sapien
-
 from mani_skill.agents.base_agent import Keyframe
 from mani_skill.agents.registration import register_agent
 

@@ -11,7 +11,6 @@ from typing import Any, ClassVar
 import numpy as np
 import sapien
 import torch
-
 from mani_skill.envs.sapien_env import BaseEnv
 from mani_skill.sensors.camera import CameraConfig
 from mani_skill.utils import sapien_utils
@@ -21,8 +20,8 @@ from mani_skill.utils.structs.types import GPUMemoryConfig, SimConfig
 
 from .. import rewards
 from ..contacts import ContactMonitor
-from ..objects.catalog import load_catalog
 from ..geometry import quat_to_matrix
+from ..objects.catalog import load_catalog
 from ..objects.pool import ObjectPool, take
 from ..robots import DEFAULT_ROBOT, ROBOTS, SuctionArm, resolve_robot
 from ..robots.suction import SUCTION_MODES, SuctionCup

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import sapien
 import torch
-
 from mani_skill.utils.building import actors
 from mani_skill.utils.registration import register_env
 

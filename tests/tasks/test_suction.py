@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from maniskill_hybrid.expert import ScriptedExpert
-from maniskill_hybrid.geometry import quat_conj, quat_mul, quat_rotate
+from maniskill_hybrid.geometry import quat_conj, quat_rotate
 from maniskill_hybrid.objects.catalog import MAX_OBJECT_MASS
 from maniskill_hybrid.objects.pool import _set_mass
 

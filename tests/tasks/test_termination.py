@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from maniskill_hybrid.tasks import FAIL_REASONS
 from maniskill_hybrid.expert import ScriptedExpert
+from maniskill_hybrid.tasks import FAIL_REASONS
 
 ZERO = {"joint_vel": np.zeros(6, np.float32), "suction": 0}
 
