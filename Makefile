@@ -1,6 +1,10 @@
 # The README's two commands: `make demo` (main job) and `make test`. Both set up everything.
+SHELL := /bin/bash
+.SHELLFLAGS := -o pipefail -c
 PY ?= python3
 VENV := .venv
+# This machine's pip config lists local indexes that warn on every lookup; keep real errors.
+QUIET_PIP := 2>&1 | { grep -v "is ignored: it is neither a file nor a directory" || true; }
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 SYSTEM_STAMP := $(VENV)/.system
@@ -12,8 +16,9 @@ setup: $(STAMP) $(SYSTEM_STAMP)
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	@# The CPU build of torch first, so no dependency range can pull a CUDA build.
-	$(BIN)/python -m pip install -q --disable-pip-version-check "torch==2.13.0"
-	$(BIN)/python -m pip install -q --disable-pip-version-check -e ".[dev]"
+	$(BIN)/python -m pip install -q --disable-pip-version-check "torch==2.13.0" $(QUIET_PIP)
+	$(BIN)/python -m pip install -q --disable-pip-version-check -e ".[dev]" $(QUIET_PIP)
+	$(BIN)/python -c "import torch, maniskill_hybrid, hybrid_agents; print('torch', torch.__version__)"
 	@touch $@
 
 $(SYSTEM_STAMP): scripts/setup_system.sh

@@ -27,8 +27,9 @@ class UF850Suction(SuctionArm):
     arm_joint_names = [j.name for j in JOINTS]
     speed_limits = [SPEED_LIMIT] * 6
     effort_limits = [j.effort for j in JOINTS]
-    stiffness = [4000.0, 4000.0, 3000.0, 1000.0, 600.0, 600.0]
-    damping = [400.0, 400.0, 300.0, 100.0, 60.0, 60.0]
+    # Damping/stiffness ~0.03 s: the PD lags ~0.1 rad behind a full-speed (3.14 rad/s) target.
+    stiffness = [10000.0, 10000.0, 8000.0, 3000.0, 2000.0, 2000.0]
+    damping = [300.0, 300.0, 240.0, 90.0, 60.0, 60.0]
     base_link_names = ("link_base", "link1")
     home_qpos = HOME_QPOS
     keyframes = dict(home=Keyframe(qpos=HOME_QPOS, pose=sapien.Pose()))
