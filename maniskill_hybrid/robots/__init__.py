@@ -2,11 +2,19 @@
 
 from __future__ import annotations
 
+from .kinova import KinovaSuction
+from .kuka import KukaSuction
+from .panda import PandaSuction
 from .suction_arm import CONTROL_MODE, SuctionArm
 from .uf850 import UF850Suction
+from .ur5e import UR5eSuction
 
 ROBOTS: dict[str, type[SuctionArm]] = {
     "uf850": UF850Suction,
+    "kuka": KukaSuction,
+    "panda": PandaSuction,
+    "kinova": KinovaSuction,
+    "ur5e": UR5eSuction,
 }
 """Short name -> agent class. Each class is also registered under its ``<arm>_suction`` uid."""
 

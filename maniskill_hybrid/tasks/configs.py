@@ -26,4 +26,8 @@ class RobotTaskConfig:
 
 ROBOT_TASK_CONFIGS: dict[str, RobotTaskConfig] = {
     "uf850_suction": RobotTaskConfig(base_pose=(-0.615, 0.0, 0.0)),
+    "kuka_suction": RobotTaskConfig(base_pose=(-0.715, 0.0, 0.0)),
+    "panda_suction": RobotTaskConfig(base_pose=(-0.615, 0.0, 0.0)),
+    "kinova_suction": RobotTaskConfig(base_pose=(-0.615, 0.0, 0.0)),
+    "ur5e_suction": RobotTaskConfig(base_pose=(-0.615, 0.0, 0.0)),
 }

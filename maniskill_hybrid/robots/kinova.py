@@ -1,0 +1,30 @@
+"""Kinova Gen3 (7 DoF) with a suction cup at the flange."""
+
+from __future__ import annotations
+
+import numpy as np
+import sapien
+from mani_skill.agents.base_agent import Keyframe
+from mani_skill.agents.registration import register_agent
+
+from .build_descriptions import KINOVA_EFFORT, KINOVA_JOINTS, KINOVA_SPEED, urdf_path
+from .suction_arm import SuctionArm
+
+HOME_QPOS = np.array([0.0, 0.4909, 3.1416, -1.7227, 0.0, -0.928, 1.5708])
+
+
+@register_agent()
+class KinovaSuction(SuctionArm):
+    """robosuite's Gen3 MJCF (MIT; meshes BSD-3 Kinova) converted to URDF, datasheet speeds and torques."""
+
+    uid = "kinova_suction"
+    urdf_path = str(urdf_path("kinova"))
+    urdf_config = dict()
+    arm_joint_names = list(KINOVA_JOINTS)
+    speed_limits = list(KINOVA_SPEED)
+    effort_limits = list(KINOVA_EFFORT)
+    stiffness = [2500.0, 2500.0, 2500.0, 2500.0, 600.0, 600.0, 600.0]
+    damping = [125.0, 125.0, 125.0, 125.0, 30.0, 30.0, 30.0]
+    base_link_names = ("base_link", "shoulder_link")
+    home_qpos = HOME_QPOS
+    keyframes = dict(home=Keyframe(qpos=HOME_QPOS, pose=sapien.Pose()))

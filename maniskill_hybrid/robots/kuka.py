@@ -1,0 +1,30 @@
+"""KUKA LBR iiwa 14 R820 (7 DoF) with a suction cup at the flange."""
+
+from __future__ import annotations
+
+import numpy as np
+import sapien
+from mani_skill.agents.base_agent import Keyframe
+from mani_skill.agents.registration import register_agent
+
+from .build_descriptions import KUKA_EFFORT, KUKA_JOINTS, KUKA_SPEED, urdf_path
+from .suction_arm import SuctionArm
+
+HOME_QPOS = np.array([0.0, 0.6486, 0.0, -1.6588, 0.0, 0.8342, 0.0])
+
+
+@register_agent()
+class KukaSuction(SuctionArm):
+    """pybullet_data's iiwa (zlib / BSD-2) with KUKA's datasheet speeds and torques."""
+
+    uid = "kuka_suction"
+    urdf_path = str(urdf_path("kuka"))
+    urdf_config = dict()
+    arm_joint_names = list(KUKA_JOINTS)
+    speed_limits = list(KUKA_SPEED)
+    effort_limits = list(KUKA_EFFORT)
+    stiffness = [8000.0, 8000.0, 4400.0, 4400.0, 2750.0, 1000.0, 1000.0]
+    damping = [400.0, 400.0, 220.0, 220.0, 140.0, 50.0, 50.0]
+    base_link_names = ("lbr_iiwa_link_0", "lbr_iiwa_link_1")
+    home_qpos = HOME_QPOS
+    keyframes = dict(home=Keyframe(qpos=HOME_QPOS, pose=sapien.Pose()))

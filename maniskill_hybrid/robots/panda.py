@@ -1,0 +1,30 @@
+"""Franka Emika Panda (7 DoF) without its hand, with a suction cup at the flange."""
+
+from __future__ import annotations
+
+import numpy as np
+import sapien
+from mani_skill.agents.base_agent import Keyframe
+from mani_skill.agents.registration import register_agent
+
+from .build_descriptions import PANDA_EFFORT, PANDA_JOINTS, PANDA_SPEED, urdf_path
+from .suction_arm import SuctionArm
+
+HOME_QPOS = np.array([0.0, -0.0797, 0.0, -2.5441, 0.0, 2.4644, 0.785])
+
+
+@register_agent()
+class PandaSuction(SuctionArm):
+    """ManiSkill's panda_v2 (Apache-2.0) less the hand; a separate uid keeps ManiSkill's ``panda``."""
+
+    uid = "panda_suction"
+    urdf_path = str(urdf_path("panda"))
+    urdf_config = dict()
+    arm_joint_names = list(PANDA_JOINTS)
+    speed_limits = list(PANDA_SPEED)
+    effort_limits = list(PANDA_EFFORT)
+    stiffness = [4000.0, 4000.0, 4000.0, 4000.0, 600.0, 600.0, 600.0]
+    damping = [200.0, 200.0, 200.0, 200.0, 30.0, 30.0, 30.0]
+    base_link_names = ("panda_link0", "panda_link1")
+    home_qpos = HOME_QPOS
+    keyframes = dict(home=Keyframe(qpos=HOME_QPOS, pose=sapien.Pose()))
