@@ -27,7 +27,9 @@ class ReplayBufferSamples(NamedTuple):
 class ReplayBuffer:
     """A ring buffer of fixed capacity; the oldest rows are overwritten first."""
 
-    def __init__(self, capacity: int, obs_dim: int, continuous_dim: int, device: torch.device | str = "cpu") -> None:
+    def __init__(
+        self, capacity: int, obs_dim: int, continuous_dim: int, device: torch.device | str = "cpu"
+    ) -> None:
         self.capacity, self.device = int(capacity), torch.device(device)
         self.observations = torch.zeros(capacity, obs_dim, device=self.device)
         self.next_observations = torch.zeros(capacity, obs_dim, device=self.device)
@@ -61,7 +63,9 @@ class ReplayBuffer:
         self.position = (self.position + n) % self.capacity
         self.size = min(self.size + n, self.capacity)
 
-    def sample(self, batch_size: int, generator: torch.Generator | None = None) -> ReplayBufferSamples:
+    def sample(
+        self, batch_size: int, generator: torch.Generator | None = None
+    ) -> ReplayBufferSamples:
         """Uniform sample with replacement (raw observations)."""
         if self.size == 0:
             raise RuntimeError("cannot sample from an empty replay buffer")
@@ -86,7 +90,10 @@ class ReplayBuffer:
         }
 
     def load_state_dict(self, state: dict) -> None:
-        if state["capacity"] != self.capacity or state["observations"].shape[1:] != self.observations.shape[1:]:
+        if (
+            state["capacity"] != self.capacity
+            or state["observations"].shape[1:] != self.observations.shape[1:]
+        ):
             raise ValueError(
                 f"saved buffer (capacity {state['capacity']}, rows {tuple(state['observations'].shape[1:])}) does not fit "
                 f"this buffer (capacity {self.capacity}, rows {tuple(self.observations.shape[1:])})"

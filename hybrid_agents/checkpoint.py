@@ -25,7 +25,16 @@ import torch
 import hybrid_agents
 
 FORMAT_VERSION = 1
-REQUIRED_KEYS = ("format_version", "algorithm", "config", "algorithm_state", "normalizer", "counters", "spaces", "versions")
+REQUIRED_KEYS = (
+    "format_version",
+    "algorithm",
+    "config",
+    "algorithm_state",
+    "normalizer",
+    "counters",
+    "spaces",
+    "versions",
+)
 LAST_CHECKPOINT = "last.pt"
 BEST_CHECKPOINT = "best.pt"
 BUFFER_FILE = "buffer.pt"
@@ -36,7 +45,11 @@ class CheckpointError(ValueError):
 
 
 def versions() -> dict[str, str]:
-    return {"hybrid_agents": str(hybrid_agents.__version__), "torch": str(torch.__version__), "gymnasium": str(gymnasium.__version__)}
+    return {
+        "hybrid_agents": str(hybrid_agents.__version__),
+        "torch": str(torch.__version__),
+        "gymnasium": str(gymnasium.__version__),
+    }
 
 
 def _atomic_write(path: Path, write: Callable[[Any], None], mode: str) -> None:
@@ -70,7 +83,9 @@ def resolve_checkpoint_path(path: str | Path) -> Path:
         for candidate in (path / "checkpoints" / LAST_CHECKPOINT, path / LAST_CHECKPOINT):
             if candidate.is_file():
                 return candidate
-        raise CheckpointError(f"no checkpoint in folder {path} (looked for checkpoints/{LAST_CHECKPOINT})")
+        raise CheckpointError(
+            f"no checkpoint in folder {path} (looked for checkpoints/{LAST_CHECKPOINT})"
+        )
     if not path.is_file():
         raise CheckpointError(f"checkpoint {path} does not exist")
     return path
@@ -82,14 +97,20 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
     try:
         checkpoint = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as err:  # torch raises many types for a damaged file
-        raise CheckpointError(f"{path} is not a readable checkpoint (corrupt or not a torch file): {type(err).__name__}: {err}") from None
+        raise CheckpointError(
+            f"{path} is not a readable checkpoint (corrupt or not a torch file): {type(err).__name__}: {err}"
+        ) from None
     if not isinstance(checkpoint, dict):
         raise CheckpointError(f"{path} holds a {type(checkpoint).__name__}, not a checkpoint dict")
     missing = [key for key in REQUIRED_KEYS if key not in checkpoint]
     if missing:
-        raise CheckpointError(f"{path} is not a hybrid_agents checkpoint: missing {', '.join(missing)}")
+        raise CheckpointError(
+            f"{path} is not a hybrid_agents checkpoint: missing {', '.join(missing)}"
+        )
     if checkpoint["format_version"] != FORMAT_VERSION:
-        raise CheckpointError(f"{path} has format version {checkpoint['format_version']}, this code reads {FORMAT_VERSION}")
+        raise CheckpointError(
+            f"{path} has format version {checkpoint['format_version']}, this code reads {FORMAT_VERSION}"
+        )
     checkpoint["path"] = str(path)
     return checkpoint
 
@@ -98,8 +119,12 @@ def check_compatible(checkpoint: dict[str, Any], algorithm: str, spaces: dict[st
     """Refuse a checkpoint of another algorithm or of other observation/action spaces."""
     path = checkpoint.get("path", "checkpoint")
     if checkpoint["algorithm"] != algorithm:
-        raise CheckpointError(f"{path} was trained with algorithm {checkpoint['algorithm']!r}, not {algorithm!r}")
+        raise CheckpointError(
+            f"{path} was trained with algorithm {checkpoint['algorithm']!r}, not {algorithm!r}"
+        )
     saved = checkpoint["spaces"]
     for key in sorted(set(saved) | set(spaces)):
         if saved.get(key) != spaces.get(key):
-            raise CheckpointError(f"{path} does not fit this env: its {key} is {saved.get(key)!r}, the env's is {spaces.get(key)!r}")
+            raise CheckpointError(
+                f"{path} does not fit this env: its {key} is {saved.get(key)!r}, the env's is {spaces.get(key)!r}"
+            )

@@ -73,6 +73,8 @@ class TrainConfig:
     """Write TensorBoard event files into the run folder."""
     progress_bar: bool = True
     """Show a tqdm progress bar with steps, episodes, success and speed."""
+    torch_threads: int | None = None
+    """CPU threads of torch (default: torch's choice). On a small or shared CPU, 1 is often fastest."""
     torch_compile: bool = False
     """torch.compile the networks (helps on GPUs; on a CPU measure first)."""
     normalize_observations: bool = True

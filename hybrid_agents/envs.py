@@ -16,7 +16,6 @@ import difflib
 import functools
 import inspect
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, NamedTuple
@@ -91,7 +90,9 @@ def env_accepts_kwarg(env_id: str, name: str) -> bool:
     return False
 
 
-def build_env_kwargs(robot: str | None, object_split: str | None, env_kwargs: str | dict) -> dict[str, Any]:
+def build_env_kwargs(
+    robot: str | None, object_split: str | None, env_kwargs: str | dict
+) -> dict[str, Any]:
     """kwargs for gym.make: the JSON `env_kwargs`, plus robot/object_split only when set."""
     if isinstance(env_kwargs, str):
         try:
@@ -115,9 +116,21 @@ def build_env_kwargs(robot: str | None, object_split: str | None, env_kwargs: st
 class VideoRecorder(gym.Wrapper):
     """Writes one mp4 per episode from `render()` frames (needs render_mode="rgb_array")."""
 
-    def __init__(self, env: gym.Env, video_dir: str | Path, prefix: str = "episode", max_videos: int = 10, fps: int = 20) -> None:
+    def __init__(
+        self,
+        env: gym.Env,
+        video_dir: str | Path,
+        prefix: str = "episode",
+        max_videos: int = 10,
+        fps: int = 20,
+    ) -> None:
         super().__init__(env)
-        self.video_dir, self.prefix, self.max_videos, self.fps = Path(video_dir), prefix, max_videos, fps
+        self.video_dir, self.prefix, self.max_videos, self.fps = (
+            Path(video_dir),
+            prefix,
+            max_videos,
+            fps,
+        )
         self.frames: list[np.ndarray] = []
         self.episodes = 0
 
@@ -212,7 +225,9 @@ def _masked(infos: dict, key: str) -> tuple[Any, Any] | None:
 class HybridVectorEnv:
     """Normalises gymnasium and ManiSkill vector envs to one torch interface."""
 
-    def __init__(self, env: Any, backend: Literal["gymnasium", "maniskill"], device: torch.device | str) -> None:
+    def __init__(
+        self, env: Any, backend: Literal["gymnasium", "maniskill"], device: torch.device | str
+    ) -> None:
         self.env, self.backend, self.device = env, backend, torch.device(device)
         self.num_envs = int(env.num_envs)
         self.single_action_space = env.single_action_space
@@ -225,7 +240,9 @@ class HybridVectorEnv:
         self._has_success = False
 
     def _tensor(self, x: Any, dtype: torch.dtype = torch.float32) -> torch.Tensor:
-        return torch.as_tensor(np.asarray(x) if not torch.is_tensor(x) else x).to(self.device, dtype)
+        return torch.as_tensor(np.asarray(x) if not torch.is_tensor(x) else x).to(
+            self.device, dtype
+        )
 
     def _obs(self, obs: Any) -> torch.Tensor:
         return self._tensor(obs).reshape(self.num_envs, -1)
@@ -257,7 +274,13 @@ class HybridVectorEnv:
         term_np = term.cpu().numpy()
         for i in np.flatnonzero(done):
             episodes.append(
-                EpisodeStats(int(i), float(self._returns[i]), int(self._lengths[i]), bool(self._success[i]) if self._has_success else None, bool(term_np[i]))
+                EpisodeStats(
+                    int(i),
+                    float(self._returns[i]),
+                    int(self._lengths[i]),
+                    bool(self._success[i]) if self._has_success else None,
+                    bool(term_np[i]),
+                )
             )
             self._returns[i], self._lengths[i], self._success[i] = 0.0, 0, False
         return VectorStep(obs_t, next_obs, reward_t, term, trunc, episodes)
@@ -266,9 +289,15 @@ class HybridVectorEnv:
         """The observations the finished episodes really ended in: [num_done, D]."""
         if self.backend == "maniskill":
             final = infos["final_observation"]
-            return self._tensor(final).reshape(self.num_envs, -1)[torch.as_tensor(done, device=self.device)]
+            return self._tensor(final).reshape(self.num_envs, -1)[
+                torch.as_tensor(done, device=self.device)
+            ]
         final = infos["final_obs"]
-        return self._tensor(np.stack([np.asarray(final[i], dtype=np.float32).reshape(-1) for i in np.flatnonzero(done)]))
+        return self._tensor(
+            np.stack(
+                [np.asarray(final[i], dtype=np.float32).reshape(-1) for i in np.flatnonzero(done)]
+            )
+        )
 
     def _step_success(self, infos: dict, done: np.ndarray) -> np.ndarray | None:
         """Per-env success flag of this step (taken from final_info where an episode ended)."""
@@ -286,10 +315,16 @@ class HybridVectorEnv:
         success = np.zeros(self.num_envs, dtype=bool)
         if current is not None:
             values, mask = current
-            success |= np.asarray(values, dtype=bool) & (np.asarray(mask, dtype=bool) if mask is not None else True)
+            success |= np.asarray(values, dtype=bool) & (
+                np.asarray(mask, dtype=bool) if mask is not None else True
+            )
         if final is not None:
             values, mask = final
-            valid = np.asarray(mask, dtype=bool) if mask is not None else np.ones(self.num_envs, dtype=bool)
+            valid = (
+                np.asarray(mask, dtype=bool)
+                if mask is not None
+                else np.ones(self.num_envs, dtype=bool)
+            )
             success = np.where(done & valid, np.asarray(values, dtype=bool), success)
         return success
 
@@ -326,13 +361,20 @@ def make_vector_env(
         if video_dir is not None:
             from mani_skill.utils.wrappers import RecordEpisode
 
-            env = RecordEpisode(env, output_dir=video_dir, save_trajectory=False, max_steps_per_video=env.unwrapped.max_episode_steps)
+            env = RecordEpisode(
+                env,
+                output_dir=video_dir,
+                save_trajectory=False,
+                max_steps_per_video=env.unwrapped.max_episode_steps,
+            )
         vector = ManiSkillVectorEnv(env, num_envs, ignore_terminations=False, record_metrics=False)
         return HybridVectorEnv(vector, "maniskill", device)
 
     def factory(i: int) -> functools.partial:
         prefix = f"env{i}_episode"
-        return functools.partial(make_single_env, env_id, env_kwargs, max_episode_steps, render_mode, video_dir, prefix)
+        return functools.partial(
+            make_single_env, env_id, env_kwargs, max_episode_steps, render_mode, video_dir, prefix
+        )
 
     fns = [factory(i) for i in range(num_envs)]
     mode = gym.vector.AutoresetMode.SAME_STEP
@@ -347,7 +389,3 @@ def make_vector_env(
     except Exception:
         env.close()
         raise
-
-
-def cpu_count() -> int:
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)

@@ -85,18 +85,32 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
     algorithm_cls = get_algorithm(checkpoint["algorithm"])
     device = resolve_device(args.device)
     ensure_registered(config.env_id)
-    env_kwargs = build_env_kwargs(config.robot, None, args.env_kwargs if args.env_kwargs is not None else config.env_kwargs)
+    env_kwargs = build_env_kwargs(
+        config.robot, None, args.env_kwargs if args.env_kwargs is not None else config.env_kwargs
+    )
     split = args.object_split if args.object_split is not None else config.object_split
     if split is not None:
         if env_accepts_kwarg(config.env_id, "object_split"):
             env_kwargs["object_split"] = split
         else:
-            warnings.warn(f"{config.env_id} takes no object_split; evaluating without {split!r}", stacklevel=2)
+            warnings.warn(
+                f"{config.env_id} takes no object_split; evaluating without {split!r}", stacklevel=2
+            )
             split = None
 
     checkpoint_path = Path(checkpoint["path"])
-    run_dir = checkpoint_path.parent.parent if checkpoint_path.parent.name == "checkpoints" else checkpoint_path.parent
-    output = Path(args.output) if args.output else run_dir / "eval" / f"{checkpoint_path.stem}__{split or 'default'}__seed{args.seed}.json"
+    run_dir = (
+        checkpoint_path.parent.parent
+        if checkpoint_path.parent.name == "checkpoints"
+        else checkpoint_path.parent
+    )
+    output = (
+        Path(args.output)
+        if args.output
+        else run_dir
+        / "eval"
+        / f"{checkpoint_path.stem}__{split or 'default'}__seed{args.seed}.json"
+    )
     if output.resolve() == checkpoint_path.resolve():
         raise ValueError(f"--output {output} would overwrite the checkpoint")
     video_dir = (args.video_dir or str(output.with_suffix("")) + "_videos") if args.video else None
@@ -107,13 +121,23 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
         render_mode="rgb_array" if args.video else None, video_dir=video_dir,
     )  # fmt: skip
     try:
-        check_compatible(checkpoint, checkpoint["algorithm"], {"obs_dim": env.obs_dim, "action": env.spec.describe()})
+        check_compatible(
+            checkpoint,
+            checkpoint["algorithm"],
+            {"obs_dim": env.obs_dim, "action": env.spec.describe()},
+        )
         algorithm = algorithm_cls(env.obs_dim, env.spec, config.algo, device, args.seed)
         algorithm.load_state_dict(checkpoint["algorithm_state"])
         normalizer = RunningNormalizer(env.obs_dim, device=device)
         normalizer.load_state_dict(checkpoint["normalizer"])
-        tolerance = args.bias_tail_tolerance if args.bias_tail_tolerance is not None else config.bias_tail_tolerance
-        result = evaluate_policy(algorithm, normalizer, env, args.num_trials, args.seed, config.algo.gamma, tolerance)
+        tolerance = (
+            args.bias_tail_tolerance
+            if args.bias_tail_tolerance is not None
+            else config.bias_tail_tolerance
+        )
+        result = evaluate_policy(
+            algorithm, normalizer, env, args.num_trials, args.seed, config.algo.gamma, tolerance
+        )
     finally:
         env.close()
 
@@ -144,7 +168,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     rate, ci = report["success_rate"], report["success_ci95"]
-    success = f"success {rate:.1%} (95% CI {ci[0]:.1%}-{ci[1]:.1%})" if rate is not None else "no success signal"
+    success = (
+        f"success {rate:.1%} (95% CI {ci[0]:.1%}-{ci[1]:.1%})"
+        if rate is not None
+        else "no success signal"
+    )
     bias = report["bias"]
     print(
         f"{report['env_id']} [{report['object_split'] or 'default split'}] {report['num_episodes']} trials: {success}, "

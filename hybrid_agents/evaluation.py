@@ -66,7 +66,9 @@ class EpisodeTrace:
     final_value: float = 0.0  # min_i Q_i(s_T, pi(s_T)) when truncated
 
 
-def estimation_bias(traces: list[EpisodeTrace], gamma: float, tail_tolerance: float = 0.01) -> dict[str, float]:
+def estimation_bias(
+    traces: list[EpisodeTrace], gamma: float, tail_tolerance: float = 0.01
+) -> dict[str, float]:
     """Bias statistics (see the module docstring) over all pairs of `traces`."""
     exact_q, exact_g, boot_q, boot_g = [], [], [], []
     excluded = 0
@@ -84,7 +86,11 @@ def estimation_bias(traces: list[EpisodeTrace], gamma: float, tail_tolerance: fl
         excluded += int((~complete).sum())
         boot_q.append(q)
         boot_g.append(returns + tail_weight * trace.final_value)
-    stats: dict[str, float] = {"bias_pairs": 0.0, "bias_pairs_excluded": float(excluded), "bias_pairs_bootstrapped": 0.0}
+    stats: dict[str, float] = {
+        "bias_pairs": 0.0,
+        "bias_pairs_excluded": float(excluded),
+        "bias_pairs_bootstrapped": 0.0,
+    }
     if not boot_q:
         return stats | {"estimation_bias": math.nan, "estimation_bias_bootstrapped": math.nan}
     q_exact, g_exact = np.concatenate(exact_q), np.concatenate(exact_g)
@@ -117,9 +123,18 @@ class EvaluationResult:
     episodes: list[dict[str, Any]]
 
     def to_metrics(self, prefix: str = "eval/") -> dict[str, float]:
-        metrics = {"return": self.mean_return, "return_std": self.std_return, "episode_length": self.mean_length, **self.bias}
+        metrics = {
+            "return": self.mean_return,
+            "return_std": self.std_return,
+            "episode_length": self.mean_length,
+            **self.bias,
+        }
         if self.success_rate is not None and self.success_ci95 is not None:
-            metrics |= {"success_rate": self.success_rate, "success_ci_low": self.success_ci95[0], "success_ci_high": self.success_ci95[1]}
+            metrics |= {
+                "success_rate": self.success_rate,
+                "success_ci_low": self.success_ci95[0],
+                "success_ci_high": self.success_ci95[1],
+            }
         return {prefix + name: float(value) for name, value in metrics.items()}
 
     def to_dict(self) -> dict[str, Any]:
@@ -174,12 +189,21 @@ def evaluate_policy(
             trace.terminated, trace.success = ep.terminated, ep.success
             trace.final_value = float(values[ep.env_index]) if not ep.terminated else 0.0
             traces.append(trace)
-            records.append({"return": ep.episode_return, "length": ep.length, "success": ep.success, "terminated": ep.terminated})
+            records.append(
+                {
+                    "return": ep.episode_return,
+                    "length": ep.length,
+                    "success": ep.success,
+                    "terminated": ep.terminated,
+                }
+            )
             finished[ep.env_index] += 1
             current[ep.env_index] = EpisodeTrace()
         obs = step.obs
     else:
-        raise RuntimeError(f"evaluation did not finish {num_episodes} episodes in {step_limit} steps; does the env have a time limit?")
+        raise RuntimeError(
+            f"evaluation did not finish {num_episodes} episodes in {step_limit} steps; does the env have a time limit?"
+        )
 
     returns = np.array([r["return"] for r in records])
     successes = [r["success"] for r in records]

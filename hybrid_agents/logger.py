@@ -22,7 +22,9 @@ CSV_HEADER = ("step", "name", "value", "wall_time")
 class MetricLogger:
     """`log(step, {"train/return": ...})` writes every metric to TensorBoard and the CSV."""
 
-    def __init__(self, run_dir: str | Path, tensorboard: bool = True, resume_step: int | None = None) -> None:
+    def __init__(
+        self, run_dir: str | Path, tensorboard: bool = True, resume_step: int | None = None
+    ) -> None:
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self.csv_path = self.run_dir / CSV_NAME

@@ -30,7 +30,9 @@ def mlp(sizes: Sequence[int], activate_last: bool = False) -> nn.Sequential:
 class HybridActor(nn.Module):
     """s -> (logits of pi_d [B, K], a_c in [-1, 1] [B, C]) from one shared trunk."""
 
-    def __init__(self, obs_dim: int, num_modes: int, continuous_dim: int, hidden_sizes: Sequence[int]) -> None:
+    def __init__(
+        self, obs_dim: int, num_modes: int, continuous_dim: int, hidden_sizes: Sequence[int]
+    ) -> None:
         super().__init__()
         self.trunk = mlp([obs_dim, *hidden_sizes], activate_last=True)
         self.discrete_head = nn.Linear(hidden_sizes[-1], num_modes)
@@ -77,9 +79,13 @@ class CriticEnsemble(nn.Module):
         self.num_modes, self.num_critics = num_modes, num_critics
         sizes = [obs_dim + continuous_dim + num_modes, *hidden_sizes, 1]
         self.layers = nn.ModuleList(
-            EnsembleLinear(num_critics, n_in, n_out) for n_in, n_out in zip(sizes[:-1], sizes[1:], strict=True)
+            EnsembleLinear(num_critics, n_in, n_out)
+            for n_in, n_out in zip(sizes[:-1], sizes[1:], strict=True)
         )
-        self.register_buffer("mode_mask", mode_mask if mode_mask is not None else torch.ones(num_modes, continuous_dim))
+        self.register_buffer(
+            "mode_mask",
+            mode_mask if mode_mask is not None else torch.ones(num_modes, continuous_dim),
+        )
 
     def forward(self, obs: torch.Tensor, a_c: torch.Tensor, a_d: torch.Tensor) -> torch.Tensor:
         """Q values of the given modes: [E, B]."""

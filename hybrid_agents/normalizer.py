@@ -17,7 +17,13 @@ import torch
 class RunningNormalizer:
     """Welford mean/variance of a flat observation vector, saved in checkpoints."""
 
-    def __init__(self, dim: int, eps: float = 1e-7, clip: float | None = 10.0, device: torch.device | str = "cpu") -> None:
+    def __init__(
+        self,
+        dim: int,
+        eps: float = 1e-7,
+        clip: float | None = 10.0,
+        device: torch.device | str = "cpu",
+    ) -> None:
         self.eps, self.clip = eps, clip
         self.count = torch.zeros((), dtype=torch.float64, device=device)
         self.mean = torch.zeros(dim, dtype=torch.float64, device=device)
@@ -60,11 +66,19 @@ class RunningNormalizer:
         return out.clamp(-self.clip, self.clip) if self.clip is not None else out
 
     def state_dict(self) -> dict[str, torch.Tensor | float | None]:
-        return {"count": self.count.clone(), "mean": self.mean.clone(), "m2": self.m2.clone(), "eps": self.eps, "clip": self.clip}
+        return {
+            "count": self.count.clone(),
+            "mean": self.mean.clone(),
+            "m2": self.m2.clone(),
+            "eps": self.eps,
+            "clip": self.clip,
+        }
 
     def load_state_dict(self, state: dict) -> None:
         if state["mean"].shape != self.mean.shape:
-            raise ValueError(f"normalizer of dimension {tuple(state['mean'].shape)} does not fit observations of dimension {tuple(self.mean.shape)}")
+            raise ValueError(
+                f"normalizer of dimension {tuple(state['mean'].shape)} does not fit observations of dimension {tuple(self.mean.shape)}"
+            )
         device = self.mean.device
         self.count = state["count"].to(device, torch.float64)
         self.mean = state["mean"].to(device, torch.float64)

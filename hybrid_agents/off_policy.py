@@ -53,7 +53,10 @@ def _crossed(before: int, after: int, interval: int) -> bool:
 
 
 def _normalized(batch: ReplayBufferSamples, normalizer: RunningNormalizer) -> ReplayBufferSamples:
-    return batch._replace(observations=normalizer.normalize(batch.observations), next_observations=normalizer.normalize(batch.next_observations))
+    return batch._replace(
+        observations=normalizer.normalize(batch.observations),
+        next_observations=normalizer.normalize(batch.next_observations),
+    )
 
 
 def train(config: TrainConfig) -> dict[str, Any]:
@@ -62,13 +65,29 @@ def train(config: TrainConfig) -> dict[str, Any]:
     device = resolve_device(config.device)
     algorithm_cls = get_algorithm(config.algorithm)
     env_kwargs = build_env_kwargs(config.robot, config.object_split, config.env_kwargs)
-    run_dir = Path(config.run_dir) if config.run_dir else Path(config.runs_root) / default_run_name(config)
+    run_dir = (
+        Path(config.run_dir)
+        if config.run_dir
+        else Path(config.runs_root) / default_run_name(config)
+    )
     checkpoint_dir = run_dir / "checkpoints"
     # Loaded on the CPU: RNG states must stay there; load_state_dict moves the rest.
-    checkpoint = load_checkpoint(checkpoint_dir / LAST_CHECKPOINT, "cpu") if (checkpoint_dir / LAST_CHECKPOINT).exists() else None
+    checkpoint = (
+        load_checkpoint(checkpoint_dir / LAST_CHECKPOINT, "cpu")
+        if (checkpoint_dir / LAST_CHECKPOINT).exists()
+        else None
+    )
     if checkpoint is not None and checkpoint["config"]["env_id"] != config.env_id:
-        raise CheckpointError(f"{checkpoint['path']} belongs to env {checkpoint['config']['env_id']!r}, not {config.env_id!r}")
-    env_args = dict(env_kwargs=env_kwargs, device=device, sim_backend=config.sim_backend, vectorization=config.vectorization, max_episode_steps=config.max_episode_steps)
+        raise CheckpointError(
+            f"{checkpoint['path']} belongs to env {checkpoint['config']['env_id']!r}, not {config.env_id!r}"
+        )
+    env_args = dict(
+        env_kwargs=env_kwargs,
+        device=device,
+        sim_backend=config.sim_backend,
+        vectorization=config.vectorization,
+        max_episode_steps=config.max_episode_steps,
+    )
     envs = make_vector_env(config.env_id, config.num_envs, **env_args)
     eval_envs = make_vector_env(config.env_id, config.num_eval_envs, **env_args)
     spaces = {"obs_dim": envs.obs_dim, "action": envs.spec.describe()}
@@ -76,8 +95,12 @@ def train(config: TrainConfig) -> dict[str, Any]:
         check_compatible(checkpoint, config.algorithm, spaces)
 
     # -- build the agent, then restore it when resuming
+    if config.torch_threads is not None:
+        torch.set_num_threads(config.torch_threads)
     torch.manual_seed(config.seed)
-    sampler = torch.Generator(device).manual_seed(config.seed + 1)  # replay sampling and warm-up actions
+    sampler = torch.Generator(device).manual_seed(
+        config.seed + 1
+    )  # replay sampling and warm-up actions
     algorithm = algorithm_cls(envs.obs_dim, envs.spec, config.algo, device, config.seed)
     if config.torch_compile:
         algorithm.compile()
@@ -92,17 +115,28 @@ def train(config: TrainConfig) -> dict[str, Any]:
         torch.set_rng_state(checkpoint["rng"]["torch"])
         sampler.set_state(checkpoint["rng"]["sampler"])
         buffer_path = checkpoint_dir / BUFFER_FILE
-        saved_buffer = torch.load(buffer_path, map_location=device, weights_only=True) if buffer_path.exists() else None
+        saved_buffer = (
+            torch.load(buffer_path, map_location=device, weights_only=True)
+            if buffer_path.exists()
+            else None
+        )
         if saved_buffer is not None and saved_buffer.get("env_steps") == counters["env_steps"]:
             buffer.load_state_dict(saved_buffer["buffer"])
         else:
             min_buffer = max(config.batch_size, min(config.learning_starts, config.buffer_size))
-        print(f"Resuming {run_dir} at env step {counters['env_steps']} (replay buffer {'restored' if len(buffer) else 'refilled'})")
+        print(
+            f"Resuming {run_dir} at env step {counters['env_steps']} (replay buffer {'restored' if len(buffer) else 'refilled'})"
+        )
 
     run_dir.mkdir(parents=True, exist_ok=True)
-    config_name = "config.json" if checkpoint is None else f"config_resume_{counters['env_steps']}.json"
+    config_name = (
+        "config.json" if checkpoint is None else f"config_resume_{counters['env_steps']}.json"
+    )
     atomic_write_text(run_dir / config_name, json.dumps(config.to_dict(), indent=2) + "\n")
-    logger = MetricLogger(run_dir, tensorboard=config.tensorboard, resume_step=counters["env_steps"] if checkpoint else None)
+    # Rows after the restored step (or every row, when a run without checkpoint restarts) go.
+    logger = MetricLogger(
+        run_dir, tensorboard=config.tensorboard, resume_step=counters["env_steps"]
+    )
     if checkpoint is None:
         logger.log_text("config", "```\n" + json.dumps(config.to_dict(), indent=2) + "\n```")
 
@@ -120,10 +154,21 @@ def train(config: TrainConfig) -> dict[str, Any]:
         }
         atomic_torch_save(payload, path)
         if config.save_buffer and path.name == LAST_CHECKPOINT:
-            atomic_torch_save({"env_steps": counters["env_steps"], "buffer": buffer.state_dict()}, checkpoint_dir / BUFFER_FILE)
+            atomic_torch_save(
+                {"env_steps": counters["env_steps"], "buffer": buffer.state_dict()},
+                checkpoint_dir / BUFFER_FILE,
+            )
 
     def evaluate() -> dict[str, float]:
-        result = evaluate_policy(algorithm, normalizer, eval_envs, config.eval_episodes, config.seed + EVAL_SEED_OFFSET, config.algo.gamma, config.bias_tail_tolerance)
+        result = evaluate_policy(
+            algorithm,
+            normalizer,
+            eval_envs,
+            config.eval_episodes,
+            config.seed + EVAL_SEED_OFFSET,
+            config.algo.gamma,
+            config.bias_tail_tolerance,
+        )
         metrics = result.to_metrics()
         logger.log(counters["env_steps"], metrics)
         score = result.success_rate if result.success_rate is not None else result.mean_return
@@ -148,13 +193,22 @@ def train(config: TrainConfig) -> dict[str, Any]:
     if config.progress_bar:
         from tqdm import tqdm
 
-        progress = tqdm(total=config.total_env_steps, initial=counters["env_steps"], unit="step", dynamic_ncols=True)
+        progress = tqdm(
+            total=config.total_env_steps,
+            initial=counters["env_steps"],
+            unit="step",
+            dynamic_ncols=True,
+        )
     interval_start, interval_steps, interval_updates = time.perf_counter(), 0, 0
 
     while counters["env_steps"] < config.total_env_steps:
         if counters["env_steps"] < config.learning_starts:
             a_d = torch.randint(num_modes, (num_envs,), generator=sampler, device=device)
-            a_c = torch.rand((num_envs, envs.spec.continuous_dim), generator=sampler, device=device) * 2.0 - 1.0
+            a_c = (
+                torch.rand((num_envs, envs.spec.continuous_dim), generator=sampler, device=device)
+                * 2.0
+                - 1.0
+            )
         else:
             a_d, a_c = algorithm.act(normalizer.normalize(obs))
         step = envs.step(a_d, a_c)
@@ -183,7 +237,10 @@ def train(config: TrainConfig) -> dict[str, Any]:
         if progress is not None:
             progress.update(num_envs)
             if step.episodes:
-                postfix = {"episodes": counters["episodes"], "return": f"{step.episodes[-1].episode_return:.2f}"}
+                postfix = {
+                    "episodes": counters["episodes"],
+                    "return": f"{step.episodes[-1].episode_return:.2f}",
+                }
                 if recent_success:
                     postfix["success"] = f"{sum(recent_success) / len(recent_success):.2f}"
                 progress.set_postfix(postfix, refresh=False)
@@ -198,8 +255,12 @@ def train(config: TrainConfig) -> dict[str, Any]:
                 "train/buffer_size": len(buffer),
             }
             if pending_episodes:
-                metrics["train/episode_return"] = sum(e.episode_return for e in pending_episodes) / len(pending_episodes)
-                metrics["train/episode_length"] = sum(e.length for e in pending_episodes) / len(pending_episodes)
+                metrics["train/episode_return"] = sum(
+                    e.episode_return for e in pending_episodes
+                ) / len(pending_episodes)
+                metrics["train/episode_length"] = sum(e.length for e in pending_episodes) / len(
+                    pending_episodes
+                )
                 successes = [e.success for e in pending_episodes if e.success is not None]
                 if successes:
                     metrics["train/success_rate"] = sum(successes) / len(successes)
@@ -207,7 +268,10 @@ def train(config: TrainConfig) -> dict[str, Any]:
             logger.log(counters["env_steps"], metrics)
             pending_episodes, pending_losses = [], {}
             interval_start, interval_steps, interval_updates = time.perf_counter(), 0, 0
-        if _crossed(before, counters["env_steps"], config.eval_interval) and counters["env_steps"] < config.total_env_steps:
+        if (
+            _crossed(before, counters["env_steps"], config.eval_interval)
+            and counters["env_steps"] < config.total_env_steps
+        ):
             last_eval = evaluate()
         if _crossed(before, counters["env_steps"], config.checkpoint_interval):
             save(checkpoint_dir / LAST_CHECKPOINT)
@@ -219,4 +283,10 @@ def train(config: TrainConfig) -> dict[str, Any]:
     logger.close()
     envs.close()
     eval_envs.close()
-    return {"run_dir": str(run_dir), "env_steps": counters["env_steps"], "updates": counters["updates"], "episodes": counters["episodes"], **last_eval}
+    return {
+        "run_dir": str(run_dir),
+        "env_steps": counters["env_steps"],
+        "updates": counters["updates"],
+        "episodes": counters["episodes"],
+        **last_eval,
+    }

@@ -34,7 +34,10 @@ def plot_run(run_dir: str | Path) -> list[Path]:
     written: list[Path] = []
 
     fig, (ax_return, ax_success) = plt.subplots(1, 2, figsize=(11, 4))
-    for name, label in (("eval/return", "eval return"), ("train/episode_return", "train episode return")):
+    for name, label in (
+        ("eval/return", "eval return"),
+        ("train/episode_return", "train episode return"),
+    ):
         if name in series:
             ax_return.plot(*_finite(*series[name]), label=label)
     ax_return.set(xlabel="env steps", ylabel="return", title="Return")
@@ -43,9 +46,17 @@ def plot_run(run_dir: str | Path) -> list[Path]:
         steps, rate = series["eval/success_rate"]
         ax_success.plot(steps, rate, label="eval success rate")
         if "eval/success_ci_low" in series and "eval/success_ci_high" in series:
-            ax_success.fill_between(steps, series["eval/success_ci_low"][1], series["eval/success_ci_high"][1], alpha=0.25, label="Wilson 95%")
+            ax_success.fill_between(
+                steps,
+                series["eval/success_ci_low"][1],
+                series["eval/success_ci_high"][1],
+                alpha=0.25,
+                label="Wilson 95%",
+            )
     if "train/success_rate" in series:
-        ax_success.plot(*_finite(*series["train/success_rate"]), label="train success rate", alpha=0.6)
+        ax_success.plot(
+            *_finite(*series["train/success_rate"]), label="train success rate", alpha=0.6
+        )
     ax_success.set(xlabel="env steps", ylabel="success rate", ylim=(-0.02, 1.02), title="Success")
     ax_success.legend(loc="best")
     fig.tight_layout()
@@ -64,7 +75,11 @@ def plot_run(run_dir: str | Path) -> list[Path]:
             if name in series:
                 ax.plot(*_finite(*series[name]), label=label)
         ax.axhline(0.0, color="grey", lw=0.8)
-        ax.set(xlabel="env steps", ylabel="Q - Monte-Carlo return", title="Estimation bias (positive = over)")
+        ax.set(
+            xlabel="env steps",
+            ylabel="Q - Monte-Carlo return",
+            title="Estimation bias (positive = over)",
+        )
         ax.legend(loc="best")
         fig.tight_layout()
         written.append(run_dir / "estimation_bias.png")

@@ -176,7 +176,9 @@ class HybridActionSpec:
             return (mode, blocks[0])
         return (mode, tuple(blocks))
 
-    def from_env(self, action: Any, device: torch.device | str = "cpu") -> tuple[torch.Tensor, torch.Tensor]:
+    def from_env(
+        self, action: Any, device: torch.device | str = "cpu"
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """The env's batched action structure -> (a_d [N], a_c [N, C] in [-1, 1])."""
         if self.form == "dict":
             mode, blocks = action[self.discrete_key], [action[self.continuous_key]]
@@ -187,7 +189,10 @@ class HybridActionSpec:
         mode_t = torch.as_tensor(np.asarray(mode), device=device).long().reshape(-1)
         n = mode_t.shape[0]
         params = torch.cat(
-            [torch.as_tensor(np.asarray(b), dtype=torch.float32, device=device).reshape(n, -1) for b in blocks],
+            [
+                torch.as_tensor(np.asarray(b), dtype=torch.float32, device=device).reshape(n, -1)
+                for b in blocks
+            ],
             dim=1,
         )
         low = torch.as_tensor(self.low, dtype=torch.float32, device=device)

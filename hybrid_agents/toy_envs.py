@@ -49,7 +49,9 @@ class HybridToyReach(gym.Env):
         # Bounds of +-max_speed (not +-1) so the [-1, 1] scaling is exercised in training.
         velocity = spaces.Box(-max_speed, max_speed, (2,), np.float32)
         if action_form == "dict":
-            self.action_space = spaces.Dict({"mode": spaces.Discrete(num_modes), "velocity": velocity})
+            self.action_space = spaces.Dict(
+                {"mode": spaces.Discrete(num_modes), "velocity": velocity}
+            )
         elif action_form == "tuple":
             self.action_space = spaces.Tuple((spaces.Discrete(num_modes), velocity))
         elif action_form == "tuple_per_mode":
@@ -64,12 +66,16 @@ class HybridToyReach(gym.Env):
         self._target = np.zeros(2)
 
     def _obs(self) -> np.ndarray:
-        return np.concatenate([self._pos, self._target, self._target - self._pos]).astype(np.float32)
+        return np.concatenate([self._pos, self._target, self._target - self._pos]).astype(
+            np.float32
+        )
 
     def _distance(self) -> float:
         return float(np.linalg.norm(self._target - self._pos))
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+    def reset(
+        self, *, seed: int | None = None, options: dict | None = None
+    ) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
         while True:
             self._pos = self.np_random.uniform(-0.8, 0.8, 2)

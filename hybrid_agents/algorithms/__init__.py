@@ -20,7 +20,17 @@ def get_algorithm(name: str) -> type[Algorithm]:
     try:
         return ALGORITHMS[name]
     except KeyError:
-        raise ValueError(f"unknown algorithm {name!r}; known algorithms: {', '.join(sorted(ALGORITHMS))}") from None
+        raise ValueError(
+            f"unknown algorithm {name!r}; known algorithms: {', '.join(sorted(ALGORITHMS))}"
+        ) from None
 
 
-__all__ = ["ALGORITHMS", "Algorithm", "AlgorithmConfig", "DDPG", "HybridTD3", "TD3Greedy", "get_algorithm"]
+__all__ = [
+    "ALGORITHMS",
+    "Algorithm",
+    "AlgorithmConfig",
+    "DDPG",
+    "HybridTD3",
+    "TD3Greedy",
+    "get_algorithm",
+]

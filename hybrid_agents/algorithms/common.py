@@ -44,9 +44,18 @@ class Algorithm(Protocol):
 
     name: str
 
-    def __init__(self, obs_dim: int, spec: HybridActionSpec, config: AlgorithmConfig, device: torch.device, seed: int) -> None: ...
+    def __init__(
+        self,
+        obs_dim: int,
+        spec: HybridActionSpec,
+        config: AlgorithmConfig,
+        device: torch.device,
+        seed: int,
+    ) -> None: ...
 
-    def act(self, obs: torch.Tensor, deterministic: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+    def act(
+        self, obs: torch.Tensor, deterministic: bool = False
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Normalised observations [N, D] -> (a_d [N] int64, a_c [N, C] in [-1, 1])."""
         ...
 

@@ -35,7 +35,14 @@ class HybridTD3:
     fixed_hyperparameters: ClassVar[dict[str, Any]] = {}
     """Config fields a variant pins, whatever the command line says (DDPG: no delay)."""
 
-    def __init__(self, obs_dim: int, spec: HybridActionSpec, config: AlgorithmConfig, device: torch.device | str = "cpu", seed: int = 0) -> None:
+    def __init__(
+        self,
+        obs_dim: int,
+        spec: HybridActionSpec,
+        config: AlgorithmConfig,
+        device: torch.device | str = "cpu",
+        seed: int = 0,
+    ) -> None:
         self.config = replace(config, **self.fixed_hyperparameters)
         self.spec, self.device = spec, torch.device(device)
         self.generator = torch.Generator(self.device)
@@ -44,9 +51,13 @@ class HybridTD3:
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(seed)
             k, c, hidden = spec.num_modes, spec.continuous_dim, self.config.hidden_sizes
-            mask = torch.as_tensor(spec.mode_mask()) if self.config.mask_inactive_parameters else None
+            mask = (
+                torch.as_tensor(spec.mode_mask()) if self.config.mask_inactive_parameters else None
+            )
             self.actor = HybridActor(obs_dim, k, c, hidden).to(self.device)
-            self.critic = CriticEnsemble(obs_dim, k, c, hidden, self.num_critics, mask).to(self.device)
+            self.critic = CriticEnsemble(obs_dim, k, c, hidden, self.num_critics, mask).to(
+                self.device
+            )
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=self.config.actor_lr)
@@ -56,7 +67,9 @@ class HybridTD3:
     # -- acting ---------------------------------------------------------------------------
 
     @torch.no_grad()
-    def act(self, obs: torch.Tensor, deterministic: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+    def act(
+        self, obs: torch.Tensor, deterministic: bool = False
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Deterministic: (argmax pi_d, mu). Exploring: a_d ~ pi_d with an epsilon floor, a_c + N(0, sigma^2)."""
         logits, a_c = self.actor(obs)
         if deterministic:
@@ -102,7 +115,9 @@ class HybridTD3:
     def critic_target_values(self, batch: ReplayBufferSamples) -> torch.Tensor:
         """y = r + gamma (1 - terminated) V'(s'); truncations were stored as not terminated."""
         with torch.no_grad():
-            return batch.rewards + self.config.gamma * (1.0 - batch.terminations) * self.target_value(batch.next_observations)
+            return batch.rewards + self.config.gamma * (
+                1.0 - batch.terminations
+            ) * self.target_value(batch.next_observations)
 
     def update(self, batch: ReplayBufferSamples) -> dict[str, float]:
         y = self.critic_target_values(batch)
@@ -112,7 +127,11 @@ class HybridTD3:
         critic_loss.backward()
         self.critic_optimizer.step()
         self.num_updates += 1
-        stats = {"losses/critic_loss": critic_loss, "losses/q_mean": q.mean(), "losses/target_mean": y.mean()}
+        stats = {
+            "losses/critic_loss": critic_loss,
+            "losses/q_mean": q.mean(),
+            "losses/target_mean": y.mean(),
+        }
 
         if self.num_updates % self.config.policy_delay == 0:
             self.critic.requires_grad_(False)  # the actor step must not spend time on critic grads
@@ -128,7 +147,9 @@ class HybridTD3:
     @torch.no_grad()
     def _polyak_update(self) -> None:
         for online, target in ((self.actor, self.actor_target), (self.critic, self.critic_target)):
-            torch._foreach_lerp_(list(target.parameters()), list(online.parameters()), self.config.tau)
+            torch._foreach_lerp_(
+                list(target.parameters()), list(online.parameters()), self.config.tau
+            )
 
     def compile(self) -> None:
         """torch.compile the network forwards; parameter names (and checkpoints) stay the same."""
@@ -150,7 +171,14 @@ class HybridTD3:
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        for name in ("actor", "critic", "actor_target", "critic_target", "actor_optimizer", "critic_optimizer"):
+        for name in (
+            "actor",
+            "critic",
+            "actor_target",
+            "critic_target",
+            "actor_optimizer",
+            "critic_optimizer",
+        ):
             getattr(self, name).load_state_dict(state[name])
         self.generator.set_state(state["generator"].cpu())
         self.num_updates = int(state["num_updates"])

@@ -22,7 +22,9 @@ def greedy_target_value(algo: HybridTD3, next_obs: torch.Tensor) -> torch.Tensor
     return algo.critic_target(next_obs, a_c, probs.argmax(-1)).min(0).values
 
 
-def greedy_actor_loss(algo: HybridTD3, obs: torch.Tensor) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+def greedy_actor_loss(
+    algo: HybridTD3, obs: torch.Tensor
+) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
     """-max_k Q_1(s, mu(s), k) plus the cross-entropy of pi_d to that greedy k."""
     logits, a_c = algo.actor(obs)
     q_first = algo.critic.all_modes(obs, a_c)[0]  # [B, K]

@@ -5,8 +5,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+import torch
 
 from .helpers import tiny_config
+
+
+@pytest.fixture(scope="session", autouse=True)
+def single_torch_thread() -> None:
+    """Tiny networks gain nothing from threads, and on a busy CPU two threads are many times slower."""
+    torch.set_num_threads(1)
 
 
 @pytest.fixture(scope="session")

@@ -21,7 +21,11 @@ from .helpers import tiny_config
 
 
 def snapshot(run_dir: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(run_dir)): p.read_bytes() for p in sorted(run_dir.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(run_dir)): p.read_bytes()
+        for p in sorted(run_dir.rglob("*"))
+        if p.is_file()
+    }
 
 
 def copy_run(run: Path, tmp_path: Path) -> Path:
@@ -31,7 +35,14 @@ def copy_run(run: Path, tmp_path: Path) -> Path:
 
 
 def test_run_folder_layout(trained_run: Path) -> None:
-    for name in ("config.json", "metrics.csv", "learning_curve.png", "estimation_bias.png", "checkpoints/last.pt", "checkpoints/best.pt"):
+    for name in (
+        "config.json",
+        "metrics.csv",
+        "learning_curve.png",
+        "estimation_bias.png",
+        "checkpoints/last.pt",
+        "checkpoints/best.pt",
+    ):
         assert (trained_run / name).is_file(), name
     config = TrainConfig.from_dict(json.loads((trained_run / "config.json").read_text()))
     assert config.env_id == "HybridToyReach-v0" and config.algo.hidden_sizes == (32, 32)
@@ -62,7 +73,14 @@ def test_algorithm_state_round_trip(trained_run: Path) -> None:
     env.close()
     from hybrid_agents.buffer import ReplayBufferSamples
 
-    batch = ReplayBufferSamples(torch.randn(16, 6), torch.rand(16, 2) * 2 - 1, torch.randint(2, (16,)), torch.randn(16), torch.randn(16, 6), torch.zeros(16))
+    batch = ReplayBufferSamples(
+        torch.randn(16, 6),
+        torch.rand(16, 2) * 2 - 1,
+        torch.randint(2, (16,)),
+        torch.randn(16),
+        torch.randn(16, 6),
+        torch.zeros(16),
+    )
     stats = [algo.update(batch) for algo in copies]
     assert stats[0] == stats[1]  # same optimiser moments, same noise RNG, same update count
     for a, b in zip(copies[0].actor.parameters(), copies[1].actor.parameters(), strict=True):
@@ -87,7 +105,9 @@ def test_resume_continues_from_the_last_checkpoint(trained_run: Path, tmp_path: 
 
 
 @pytest.mark.parametrize("damage", ["garbage", "truncated", "not_a_dict"])
-def test_corrupt_checkpoint_is_refused_and_nothing_overwritten(trained_run: Path, tmp_path: Path, damage: str) -> None:
+def test_corrupt_checkpoint_is_refused_and_nothing_overwritten(
+    trained_run: Path, tmp_path: Path, damage: str
+) -> None:
     run = copy_run(trained_run, tmp_path)
     last = run / "checkpoints" / "last.pt"
     if damage == "garbage":
@@ -113,7 +133,9 @@ def test_corrupt_checkpoint_is_refused_and_nothing_overwritten(trained_run: Path
         ({"env_id": "CartPole-v1"}, "belongs to env 'HybridToyReach-v0'"),
     ],
 )
-def test_incompatible_resume_is_refused(trained_run: Path, tmp_path: Path, overrides: dict, message: str) -> None:
+def test_incompatible_resume_is_refused(
+    trained_run: Path, tmp_path: Path, overrides: dict, message: str
+) -> None:
     run = copy_run(trained_run, tmp_path)
     before = snapshot(run)
     with pytest.raises(CheckpointError, match=message):
@@ -123,7 +145,14 @@ def test_incompatible_resume_is_refused(trained_run: Path, tmp_path: Path, overr
 
 def test_evaluate_refuses_other_spaces(trained_run: Path, tmp_path: Path) -> None:
     with pytest.raises(CheckpointError, match="does not fit this env"):
-        run_evaluation(EvaluateConfig(checkpoint=str(trained_run), env_kwargs='{"num_modes": 3}', num_trials=2, output=str(tmp_path / "x.json")))
+        run_evaluation(
+            EvaluateConfig(
+                checkpoint=str(trained_run),
+                env_kwargs='{"num_modes": 3}',
+                num_trials=2,
+                output=str(tmp_path / "x.json"),
+            )
+        )
     assert not (tmp_path / "x.json").exists()
 
 

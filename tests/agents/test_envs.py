@@ -8,17 +8,22 @@ import torch
 from hybrid_agents.envs import UnknownEnvError, build_env_kwargs, env_accepts_kwarg, make_vector_env
 from hybrid_agents.off_policy import train
 from hybrid_agents.spaces import UnsupportedSpaceError
+
 from .helpers import tiny_config
 
 
 def test_truncation_returns_the_real_final_observation() -> None:
-    env = make_vector_env("HybridToyReach-v0", 2, {"action_form": "tuple"}, vectorization="sync", max_episode_steps=3)
+    env = make_vector_env(
+        "HybridToyReach-v0", 2, {"action_form": "tuple"}, vectorization="sync", max_episode_steps=3
+    )
     obs = env.reset(seed=0)
     a_d, a_c = torch.zeros(2, dtype=torch.long), torch.ones(2, 2)  # move at full speed
-    for t in range(3):
+    for _ in range(3):
         step = env.step(a_d, a_c)
         expected_pos = (obs[:, :2] + 0.1).clamp(-1, 1)
-        torch.testing.assert_close(step.next_obs[:, :2], expected_pos)  # s' follows from s, even at the cut
+        torch.testing.assert_close(
+            step.next_obs[:, :2], expected_pos
+        )  # s' follows from s, even at the cut
         obs = step.obs
     assert step.truncated.all() and not step.terminated.any()
     assert not torch.equal(step.obs, step.next_obs)  # step.obs is already the reset observation
@@ -29,7 +34,9 @@ def test_truncation_returns_the_real_final_observation() -> None:
 def test_termination_and_success_are_reported() -> None:
     env = make_vector_env("HybridToyReach-v0", 1, {"radius": 5.0}, vectorization="sync")
     env.reset(seed=0)
-    step = env.step(torch.ones(1, dtype=torch.long), torch.zeros(1, 2))  # press: inside a huge radius
+    step = env.step(
+        torch.ones(1, dtype=torch.long), torch.zeros(1, 2)
+    )  # press: inside a huge radius
     assert step.terminated.all() and not step.truncated.any()
     assert step.episodes[0].success is True and step.episodes[0].terminated is True
     env.close()
@@ -37,7 +44,14 @@ def test_termination_and_success_are_reported() -> None:
 
 def test_buffer_stores_terminations_only_and_final_observations(tmp_path) -> None:
     """In the real loop: with a huge radius every press terminates, 5 steps without one truncate."""
-    config = tiny_config(tmp_path / "run", total_env_steps=200, learning_starts=200, max_episode_steps=5, env_kwargs='{"radius": 5.0}', save_buffer=True)
+    config = tiny_config(
+        tmp_path / "run",
+        total_env_steps=200,
+        learning_starts=200,
+        max_episode_steps=5,
+        env_kwargs='{"radius": 5.0}',
+        save_buffer=True,
+    )
     train(config)
     saved = torch.load(tmp_path / "run" / "checkpoints" / "buffer.pt", weights_only=True)["buffer"]
     pressed = saved["actions_discrete"] == 1
@@ -49,15 +63,33 @@ def test_buffer_stores_terminations_only_and_final_observations(tmp_path) -> Non
     assert truncations.any() and pressed.any()
 
 
-@pytest.mark.parametrize(("algorithm", "form"), [("hybrid_td3", "dict"), ("hybrid_td3", "tuple"), ("hybrid_td3", "tuple_per_mode"), ("td3_greedy", "tuple"), ("ddpg", "dict")])
+@pytest.mark.parametrize(
+    ("algorithm", "form"),
+    [
+        ("hybrid_td3", "dict"),
+        ("hybrid_td3", "tuple"),
+        ("hybrid_td3", "tuple_per_mode"),
+        ("td3_greedy", "tuple"),
+        ("ddpg", "dict"),
+    ],
+)
 def test_every_form_and_algorithm_trains(tmp_path, algorithm: str, form: str) -> None:
-    summary = train(tiny_config(tmp_path / "run", algorithm=algorithm, env_kwargs=f'{{"action_form": "{form}", "num_modes": 3}}', total_env_steps=200))
+    summary = train(
+        tiny_config(
+            tmp_path / "run",
+            algorithm=algorithm,
+            env_kwargs=f'{{"action_form": "{form}", "num_modes": 3}}',
+            total_env_steps=200,
+        )
+    )
     assert summary["env_steps"] == 200 and summary["updates"] == 101
     assert "eval/return" in summary and "eval/estimation_bias_bootstrapped" in summary
 
 
 def test_async_vector_env_trains(tmp_path) -> None:
-    summary = train(tiny_config(tmp_path / "run", num_envs=2, total_env_steps=200, vectorization="async"))
+    summary = train(
+        tiny_config(tmp_path / "run", num_envs=2, total_env_steps=200, vectorization="async")
+    )
     assert summary["env_steps"] == 200 and summary["updates"] == 102  # 2 updates per vector step
 
 
@@ -74,7 +106,11 @@ def test_unknown_env_lists_close_matches() -> None:
 
 def test_env_kwargs() -> None:
     assert build_env_kwargs(None, None, "{}") == {}
-    assert build_env_kwargs("uf850", "unseen", '{"a": 1}') == {"a": 1, "robot_uids": "uf850", "object_split": "unseen"}
+    assert build_env_kwargs("uf850", "unseen", '{"a": 1}') == {
+        "a": 1,
+        "robot_uids": "uf850",
+        "object_split": "unseen",
+    }
     with pytest.raises(ValueError, match="not valid JSON"):
         build_env_kwargs(None, None, "{bad")
     assert env_accepts_kwarg("HybridToyReach-v0", "radius")

@@ -7,7 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from hybrid_agents.evaluation import EpisodeTrace, discounted_returns, estimation_bias, wilson_interval
+from hybrid_agents.evaluation import (
+    EpisodeTrace,
+    discounted_returns,
+    estimation_bias,
+    wilson_interval,
+)
 
 
 def test_wilson_interval_known_values() -> None:
@@ -25,10 +30,14 @@ def test_discounted_returns() -> None:
 
 def test_bias_uses_min_critic_and_reports_each() -> None:
     # One terminated episode: rewards (1, 1), gamma 0.5 -> G = (1.5, 1).
-    trace = EpisodeTrace(rewards=[1.0, 1.0], q_values=[np.array([2.0, 1.0]), np.array([1.5, 0.5])], terminated=True)
+    trace = EpisodeTrace(
+        rewards=[1.0, 1.0], q_values=[np.array([2.0, 1.0]), np.array([1.5, 0.5])], terminated=True
+    )
     stats = estimation_bias([trace], gamma=0.5)
     assert stats["bias_pairs"] == 2 and stats["bias_pairs_excluded"] == 0
-    assert stats["estimation_bias"] == pytest.approx(((1.0 - 1.5) + (0.5 - 1.0)) / 2)  # min of critics
+    assert stats["estimation_bias"] == pytest.approx(
+        ((1.0 - 1.5) + (0.5 - 1.0)) / 2
+    )  # min of critics
     assert stats["estimation_bias_mean_critic"] == pytest.approx(((1.5 - 1.5) + (1.0 - 1.0)) / 2)
     assert stats["estimation_bias_critic1"] == pytest.approx(((2.0 - 1.5) + (1.5 - 1.0)) / 2)
     assert stats["estimation_bias_critic2"] == pytest.approx(((1.0 - 1.5) + (0.5 - 1.0)) / 2)
@@ -39,14 +48,22 @@ def test_truncated_tail_is_excluded_or_bootstrapped() -> None:
     q = [np.array([1.0, 1.0])] * 3
     trace = EpisodeTrace(rewards=[0.0, 0.0, 0.0], q_values=q, terminated=False, final_value=10.0)
     stats = estimation_bias([trace], gamma=0.1, tail_tolerance=0.01)
-    assert stats["bias_pairs"] == 2 and stats["bias_pairs_excluded"] == 1 and stats["bias_pairs_bootstrapped"] == 3
+    assert (
+        stats["bias_pairs"] == 2
+        and stats["bias_pairs_excluded"] == 1
+        and stats["bias_pairs_bootstrapped"] == 3
+    )
     assert stats["estimation_bias"] == pytest.approx(1.0)  # G = 0 for the two kept pairs
     boot = np.mean([1.0 - 1e-3 * 10, 1.0 - 1e-2 * 10, 1.0 - 1e-1 * 10])
     assert stats["estimation_bias_bootstrapped"] == pytest.approx(boot)
 
 
 def test_no_exact_pairs_gives_nan_not_a_fake_number() -> None:
-    trace = EpisodeTrace(rewards=[1.0] * 5, q_values=[np.array([0.0, 0.0])] * 5, terminated=False, final_value=0.0)
+    trace = EpisodeTrace(
+        rewards=[1.0] * 5, q_values=[np.array([0.0, 0.0])] * 5, terminated=False, final_value=0.0
+    )
     stats = estimation_bias([trace], gamma=0.99)
     assert stats["bias_pairs"] == 0 and math.isnan(stats["estimation_bias"])
-    assert stats["bias_pairs_bootstrapped"] == 5 and not math.isnan(stats["estimation_bias_bootstrapped"])
+    assert stats["bias_pairs_bootstrapped"] == 5 and not math.isnan(
+        stats["estimation_bias_bootstrapped"]
+    )

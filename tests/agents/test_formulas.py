@@ -20,12 +20,23 @@ OBS_DIM, GAMMA = 4, 0.9
 SPACES = {
     "K2_dict": spaces.Dict({"suction": spaces.Discrete(2), "joint_vel": spaces.Box(-1, 1, (3,))}),
     "K3_tuple": spaces.Tuple((spaces.Discrete(3), spaces.Box(-1, 1, (2,)))),
-    "K3_per_mode": spaces.Tuple((spaces.Discrete(3), spaces.Tuple((spaces.Box(-1, 1, (2,)), spaces.Box(-1, 1, (1,)), spaces.Box(-1, 1, (2,)))))),
+    "K3_per_mode": spaces.Tuple(
+        (
+            spaces.Discrete(3),
+            spaces.Tuple(
+                (spaces.Box(-1, 1, (2,)), spaces.Box(-1, 1, (1,)), spaces.Box(-1, 1, (2,)))
+            ),
+        )
+    ),
 }
 
 
 def np_linear_layers(module: torch.nn.Module) -> list[tuple[np.ndarray, np.ndarray]]:
-    return [(m.weight.detach().double().numpy(), m.bias.detach().double().numpy()) for m in module.modules() if isinstance(m, torch.nn.Linear)]
+    return [
+        (m.weight.detach().double().numpy(), m.bias.detach().double().numpy())
+        for m in module.modules()
+        if isinstance(m, torch.nn.Linear)
+    ]
 
 
 def np_actor(actor: torch.nn.Module, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -33,20 +44,33 @@ def np_actor(actor: torch.nn.Module, obs: np.ndarray) -> tuple[np.ndarray, np.nd
     h = obs
     for w, b in np_linear_layers(actor.trunk):
         h = np.maximum(h @ w.T + b, 0.0)
-    (wd, bd), (wc, bc) = np_linear_layers(actor.discrete_head)[0], np_linear_layers(actor.continuous_head)[0]
+    (wd, bd), (wc, bc) = (
+        np_linear_layers(actor.discrete_head)[0],
+        np_linear_layers(actor.continuous_head)[0],
+    )
     logits = h @ wd.T + bd
     probs = np.exp(logits - logits.max(1, keepdims=True))
     return probs / probs.sum(1, keepdims=True), np.tanh(h @ wc.T + bc)
 
 
-def np_critic(critic: torch.nn.Module, member: int, obs: np.ndarray, a_c: np.ndarray, mode: int, mask: np.ndarray) -> np.ndarray:
+def np_critic(
+    critic: torch.nn.Module,
+    member: int,
+    obs: np.ndarray,
+    a_c: np.ndarray,
+    mode: int,
+    mask: np.ndarray,
+) -> np.ndarray:
     """Q_member(s, a_c, mode) [B]; per-mode blocks see only the parameters of `mode`."""
     one_hot = np.zeros((obs.shape[0], mask.shape[0]))
     one_hot[:, mode] = 1.0
     h = np.concatenate([obs, a_c * mask[mode], one_hot], axis=1)
     layers = list(critic.layers)
     for i, layer in enumerate(layers):
-        h = h @ layer.weight[member].detach().double().numpy() + layer.bias[member, 0].detach().double().numpy()
+        h = (
+            h @ layer.weight[member].detach().double().numpy()
+            + layer.bias[member, 0].detach().double().numpy()
+        )
         if i < len(layers) - 1:
             h = np.maximum(h, 0.0)
     return h[:, 0]
@@ -54,7 +78,9 @@ def np_critic(critic: torch.nn.Module, member: int, obs: np.ndarray, a_c: np.nda
 
 def make_algorithm(cls: type[HybridTD3], space: spaces.Space, **config) -> HybridTD3:
     spec = HybridActionSpec.from_space(space)
-    algo = cls(OBS_DIM, spec, AlgorithmConfig(gamma=GAMMA, hidden_sizes=(8, 8), **config), "cpu", seed=0)
+    algo = cls(
+        OBS_DIM, spec, AlgorithmConfig(gamma=GAMMA, hidden_sizes=(8, 8), **config), "cpu", seed=0
+    )
     with torch.no_grad():  # sharper logits, so pi_d is far from uniform and the weights matter
         for actor in (algo.actor, algo.actor_target):
             actor.discrete_head.weight.mul_(5.0)
@@ -81,7 +107,9 @@ def smoothing_noise(algo: HybridTD3, shape: tuple[int, int]) -> np.ndarray:
     g = torch.Generator().manual_seed(0)
     g.set_state(algo.generator.get_state())
     noise = torch.randn(shape, generator=g) * algo.config.target_noise
-    return noise.clamp(-algo.config.target_noise_clip, algo.config.target_noise_clip).double().numpy()
+    return (
+        noise.clamp(-algo.config.target_noise_clip, algo.config.target_noise_clip).double().numpy()
+    )
 
 
 @pytest.mark.parametrize("space_name", list(SPACES))
@@ -97,8 +125,12 @@ def test_weighted_clipped_target(space_name: str) -> None:
         np.minimum(np_critic(algo.critic_target, 0, s2, a_c, k, mask), np_critic(algo.critic_target, 1, s2, a_c, k, mask))
         for k in range(spec.num_modes)
     ], axis=1)  # fmt: skip
-    expected = batch.rewards.double().numpy() + GAMMA * (1 - batch.terminations.double().numpy()) * (probs * q_min).sum(1)
-    np.testing.assert_allclose(algo.critic_target_values(batch).numpy(), expected, rtol=1e-5, atol=1e-5)
+    expected = batch.rewards.double().numpy() + GAMMA * (
+        1 - batch.terminations.double().numpy()
+    ) * (probs * q_min).sum(1)
+    np.testing.assert_allclose(
+        algo.critic_target_values(batch).numpy(), expected, rtol=1e-5, atol=1e-5
+    )
 
 
 @pytest.mark.parametrize("space_name", list(SPACES))
@@ -108,7 +140,15 @@ def test_actor_loss(space_name: str) -> None:
     s = obs.double().numpy()
     probs, mu = np_actor(algo.actor, s)
     mask = spec.mode_mask().astype(np.float64)
-    q_min = np.stack([np.minimum(np_critic(algo.critic, 0, s, mu, k, mask), np_critic(algo.critic, 1, s, mu, k, mask)) for k in range(spec.num_modes)], axis=1)
+    q_min = np.stack(
+        [
+            np.minimum(
+                np_critic(algo.critic, 0, s, mu, k, mask), np_critic(algo.critic, 1, s, mu, k, mask)
+            )
+            for k in range(spec.num_modes)
+        ],
+        axis=1,
+    )
     expected = -(probs * q_min).sum(1).mean()
     loss, _ = algo.actor_loss(obs)
     assert loss.item() == pytest.approx(expected, rel=1e-5, abs=1e-6)
@@ -123,7 +163,22 @@ def test_critic_loss_is_the_sum_of_both_critics_mse() -> None:
         algo.generator.set_state(state)  # the update draws the same smoothing noise
         s, a_c = batch.observations.double().numpy(), batch.actions_continuous.double().numpy()
         mask = algo.spec.mode_mask().astype(np.float64)
-        q = np.stack([[np_critic(algo.critic, i, s[b : b + 1], a_c[b : b + 1], int(batch.actions_discrete[b]), mask)[0] for b in range(len(s))] for i in range(2)])
+        q = np.stack(
+            [
+                [
+                    np_critic(
+                        algo.critic,
+                        i,
+                        s[b : b + 1],
+                        a_c[b : b + 1],
+                        int(batch.actions_discrete[b]),
+                        mask,
+                    )[0]
+                    for b in range(len(s))
+                ]
+                for i in range(2)
+            ]
+        )
     expected = ((q - y) ** 2).mean(1).sum()
     stats = algo.update(batch)
     assert stats["losses/critic_loss"] == pytest.approx(expected, rel=1e-5)
@@ -135,7 +190,9 @@ def test_target_noise_touches_only_the_continuous_part() -> None:
     with torch.no_grad():
         logits, mu = algo.actor_target(s2)
         probs, a_c = algo.target_policy(s2)
-    torch.testing.assert_close(probs, torch.softmax(logits, -1), rtol=0, atol=0)  # discrete part untouched
+    torch.testing.assert_close(
+        probs, torch.softmax(logits, -1), rtol=0, atol=0
+    )  # discrete part untouched
     difference = a_c - mu
     assert difference.abs().max() > 0  # noise was added ...
     assert difference.abs().max() <= 0.25 + 1e-6  # ... clipped to target_noise_clip ...
@@ -145,7 +202,9 @@ def test_target_noise_touches_only_the_continuous_part() -> None:
 def test_termination_zeroes_the_bootstrap_and_truncation_does_not() -> None:
     """A truncated transition is stored with terminations = 0, so it keeps gamma * V(s')."""
     algo = make_algorithm(HybridTD3, SPACES["K2_dict"], target_noise=0.0)
-    batch = make_batch(algo.spec, batch=2)._replace(rewards=torch.tensor([1.0, 1.0]), terminations=torch.tensor([1.0, 0.0]))
+    batch = make_batch(algo.spec, batch=2)._replace(
+        rewards=torch.tensor([1.0, 1.0]), terminations=torch.tensor([1.0, 0.0])
+    )
     same_state = batch.next_observations[:1].repeat(2, 1)
     batch = batch._replace(next_observations=same_state)
     with torch.no_grad():
@@ -157,17 +216,40 @@ def test_termination_zeroes_the_bootstrap_and_truncation_does_not() -> None:
 
 def test_greedy_variants_use_argmax_mode() -> None:
     for cls, n_critics in ((TD3Greedy, 2), (DDPG, 1)):
-        algo = make_algorithm(cls, SPACES["K3_tuple"], target_noise=0.0 if cls is TD3Greedy else 0.2)
+        algo = make_algorithm(
+            cls, SPACES["K3_tuple"], target_noise=0.0 if cls is TD3Greedy else 0.2
+        )
         assert algo.critic.num_critics == n_critics
         batch = make_batch(algo.spec)
         s2 = batch.next_observations.double().numpy()
         probs, mu = np_actor(algo.actor_target, s2)  # ddpg pins target_noise to 0
         mask = algo.spec.mode_mask().astype(np.float64)
         greedy = probs.argmax(1)
-        q = np.stack([[np_critic(algo.critic_target, i, s2[b : b + 1], mu[b : b + 1], int(greedy[b]), mask)[0] for b in range(len(s2))] for i in range(n_critics)])
+        q = np.stack(
+            [
+                [
+                    np_critic(
+                        algo.critic_target, i, s2[b : b + 1], mu[b : b + 1], int(greedy[b]), mask
+                    )[0]
+                    for b in range(len(s2))
+                ]
+                for i in range(n_critics)
+            ]
+        )
         expected = batch.rewards.numpy() + GAMMA * (1 - batch.terminations.numpy()) * q.min(0)
-        np.testing.assert_allclose(algo.critic_target_values(batch).numpy(), expected, rtol=1e-5, atol=1e-5)
-    assert DDPG(OBS_DIM, HybridActionSpec.from_space(SPACES["K2_dict"]), AlgorithmConfig(policy_delay=3), "cpu", 0).config.policy_delay == 1
+        np.testing.assert_allclose(
+            algo.critic_target_values(batch).numpy(), expected, rtol=1e-5, atol=1e-5
+        )
+    assert (
+        DDPG(
+            OBS_DIM,
+            HybridActionSpec.from_space(SPACES["K2_dict"]),
+            AlgorithmConfig(policy_delay=3),
+            "cpu",
+            0,
+        ).config.policy_delay
+        == 1
+    )
 
 
 def test_delayed_actor_update_and_polyak_averaging() -> None:
@@ -177,7 +259,11 @@ def test_delayed_actor_update_and_polyak_averaging() -> None:
     def flat(module: torch.nn.Module) -> torch.Tensor:
         return torch.cat([p.detach().reshape(-1).clone() for p in module.parameters()])
 
-    actor0, actor_target0, critic_target0 = flat(algo.actor), flat(algo.actor_target), flat(algo.critic_target)
+    actor0, actor_target0, critic_target0 = (
+        flat(algo.actor),
+        flat(algo.actor_target),
+        flat(algo.critic_target),
+    )
     stats = algo.update(batch)
     assert "losses/actor_loss" not in stats
     torch.testing.assert_close(flat(algo.actor), actor0, rtol=0, atol=0)
@@ -185,17 +271,25 @@ def test_delayed_actor_update_and_polyak_averaging() -> None:
     stats = algo.update(batch)
     assert "losses/actor_loss" in stats
     assert not torch.equal(flat(algo.actor), actor0)
-    torch.testing.assert_close(flat(algo.actor_target), 0.9 * actor_target0 + 0.1 * flat(algo.actor))
-    torch.testing.assert_close(flat(algo.critic_target), 0.9 * critic_target0 + 0.1 * flat(algo.critic))
+    torch.testing.assert_close(
+        flat(algo.actor_target), 0.9 * actor_target0 + 0.1 * flat(algo.actor)
+    )
+    torch.testing.assert_close(
+        flat(algo.critic_target), 0.9 * critic_target0 + 0.1 * flat(algo.critic)
+    )
 
 
 def test_exploration_samples_modes_and_adds_noise() -> None:
-    algo = make_algorithm(HybridTD3, SPACES["K3_tuple"], exploration_noise=0.2, discrete_epsilon=1.0)
+    algo = make_algorithm(
+        HybridTD3, SPACES["K3_tuple"], exploration_noise=0.2, discrete_epsilon=1.0
+    )
     obs = torch.randn(2000, OBS_DIM)
     a_d, a_c = algo.act(obs)
     greedy_d, mu = algo.act(obs, deterministic=True)
     counts = torch.bincount(a_d, minlength=3).float() / len(a_d)
-    torch.testing.assert_close(counts, torch.full((3,), 1 / 3), atol=0.05, rtol=0)  # epsilon = 1: uniform modes
+    torch.testing.assert_close(
+        counts, torch.full((3,), 1 / 3), atol=0.05, rtol=0
+    )  # epsilon = 1: uniform modes
     noise = (a_c - mu)[mu.abs() < 0.5]
     assert 0.15 < noise.std().item() < 0.25 and a_c.abs().max() <= 1.0
     torch.testing.assert_close(greedy_d, algo.actor(obs)[0].argmax(-1))

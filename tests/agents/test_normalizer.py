@@ -18,8 +18,15 @@ def test_matches_numpy_mean_and_population_variance() -> None:
         normalizer.update(torch.as_tensor(data[start : start + size], dtype=torch.float32))
         start += size
     assert normalizer.count.item() == 1000
-    np.testing.assert_allclose(normalizer.mean.numpy(), data.astype(np.float32).astype(np.float64).mean(0), rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(normalizer.var.numpy(), data.astype(np.float32).astype(np.float64).var(0), rtol=1e-9)
+    np.testing.assert_allclose(
+        normalizer.mean.numpy(),
+        data.astype(np.float32).astype(np.float64).mean(0),
+        rtol=1e-9,
+        atol=1e-9,
+    )
+    np.testing.assert_allclose(
+        normalizer.var.numpy(), data.astype(np.float32).astype(np.float64).var(0), rtol=1e-9
+    )
 
 
 def test_equals_the_one_sample_welford_recursion() -> None:

@@ -1,5 +1,5 @@
 """Integration with the robot tasks: a few hundred steps on HybridReach-v1 and 2 evaluation
-episodes. Skipped cleanly when maniskill_hybrid (or its ManiSkill stack) cannot be imported."""
+episodes. Skipped cleanly when maniskill_hybrid (or its ManiSkill stack) is not usable here."""
 
 from __future__ import annotations
 
@@ -15,26 +15,42 @@ from hybrid_agents.off_policy import train
 from .helpers import tiny_config
 
 
-def _robot_tasks_available() -> bool:
+@pytest.fixture(scope="module")
+def robot_tasks() -> None:
+    """Skip unless `import maniskill_hybrid; gym.make("HybridReach-v1")` works (checked lazily,
+    so collecting the suite does not pay for importing the simulator)."""
     try:
         import gymnasium as gym
 
         import maniskill_hybrid  # noqa: F401
 
-        return "HybridReach-v1" in gym.registry
-    except Exception:
-        return False
+        gym.make("HybridReach-v1", obs_mode="state", sim_backend="physx_cpu").close()
+    except Exception as err:  # any failure of the optional stack means: not available here
+        pytest.skip(f"HybridReach-v1 not available: {type(err).__name__}: {err}")
 
 
-pytestmark = pytest.mark.skipif(not _robot_tasks_available(), reason="maniskill_hybrid robot tasks not importable")
-
-
-def test_train_and_evaluate_hybrid_reach(tmp_path: Path) -> None:
+def test_train_and_evaluate_hybrid_reach(robot_tasks: None, tmp_path: Path) -> None:
     run = tmp_path / "reach"
-    config = tiny_config(run, env_id="HybridReach-v1", robot="uf850", object_split="train", total_env_steps=200, learning_starts=100, max_episode_steps=50, algo=AlgorithmConfig(hidden_sizes=(32, 32)))
+    config = tiny_config(
+        run,
+        env_id="HybridReach-v1",
+        robot="uf850",
+        object_split="train",
+        total_env_steps=200,
+        learning_starts=100,
+        max_episode_steps=50,
+        algo=AlgorithmConfig(hidden_sizes=(32, 32)),
+    )
     summary = train(config)
     assert summary["env_steps"] == 200 and summary["updates"] == 101
     assert "eval/success_rate" in summary  # the task reports success
-    report = run_evaluation(EvaluateConfig(checkpoint=str(run), num_trials=2, object_split="unseen", output=str(tmp_path / "eval.json")))
+    report = run_evaluation(
+        EvaluateConfig(
+            checkpoint=str(run),
+            num_trials=2,
+            object_split="unseen",
+            output=str(tmp_path / "eval.json"),
+        )
+    )
     assert report["object_split"] == "unseen" and report["num_episodes"] == 2
     assert json.loads((tmp_path / "eval.json").read_text())["env_id"] == "HybridReach-v1"

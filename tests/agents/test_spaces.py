@@ -13,8 +13,15 @@ BOX3 = spaces.Box(-2.0, 4.0, (3,), np.float32)
 
 
 def test_dict_form() -> None:
-    spec = HybridActionSpec.from_space(spaces.Dict({"joint_vel": BOX3, "suction": spaces.Discrete(2)}))
-    assert (spec.form, spec.num_modes, spec.continuous_dim, spec.shared_parameters) == ("dict", 2, 3, True)
+    spec = HybridActionSpec.from_space(
+        spaces.Dict({"joint_vel": BOX3, "suction": spaces.Discrete(2)})
+    )
+    assert (spec.form, spec.num_modes, spec.continuous_dim, spec.shared_parameters) == (
+        "dict",
+        2,
+        3,
+        True,
+    )
     assert (spec.discrete_key, spec.continuous_key) == ("suction", "joint_vel")
     action = spec.to_env(torch.tensor([0, 1]), torch.tensor([[-1.0, 0.0, 1.0], [1.0, 1.0, -1.0]]))
     assert set(action) == {"joint_vel", "suction"}
@@ -34,11 +41,20 @@ def test_tuple_form_round_trip_and_discrete_start() -> None:
 
 
 def test_tuple_per_mode_form() -> None:
-    blocks = spaces.Tuple((spaces.Box(-1, 1, (2,)), spaces.Box(0, 1, (1,)), spaces.Box(-1, 1, (3,))))
+    blocks = spaces.Tuple(
+        (spaces.Box(-1, 1, (2,)), spaces.Box(0, 1, (1,)), spaces.Box(-1, 1, (3,)))
+    )
     spec = HybridActionSpec.from_space(spaces.Tuple((spaces.Discrete(3), blocks)))
-    assert (spec.form, spec.block_dims, spec.continuous_dim, spec.shared_parameters) == ("tuple_per_mode", (2, 1, 3), 6, False)
+    assert (spec.form, spec.block_dims, spec.continuous_dim, spec.shared_parameters) == (
+        "tuple_per_mode",
+        (2, 1, 3),
+        6,
+        False,
+    )
     mask = spec.mode_mask()
-    np.testing.assert_array_equal(mask, [[1, 1, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0], [0, 0, 0, 1, 1, 1]])
+    np.testing.assert_array_equal(
+        mask, [[1, 1, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0], [0, 0, 0, 1, 1, 1]]
+    )
     mode, params = spec.to_env(torch.tensor([1]), torch.zeros(1, 6))
     assert len(params) == 3 and params[0].shape == (1, 2) and params[2].shape == (1, 3)
     np.testing.assert_allclose(params[1], [[0.5]])  # the middle of [0, 1]
@@ -81,7 +97,9 @@ def test_unsupported_space_names_it_and_lists_forms(space: spaces.Space) -> None
 
 
 def test_unbounded_box_passes_tanh_through() -> None:
-    spec = HybridActionSpec.from_space(spaces.Tuple((spaces.Discrete(2), spaces.Box(-np.inf, np.inf, (2,)))))
+    spec = HybridActionSpec.from_space(
+        spaces.Tuple((spaces.Discrete(2), spaces.Box(-np.inf, np.inf, (2,))))
+    )
     _, params = spec.to_env(torch.tensor([0]), torch.tensor([[0.25, -0.5]]))
     np.testing.assert_allclose(params, [[0.25, -0.5]])
 
