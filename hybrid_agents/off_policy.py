@@ -98,9 +98,8 @@ def train(config: TrainConfig) -> dict[str, Any]:
     if config.torch_threads is not None:
         torch.set_num_threads(config.torch_threads)
     torch.manual_seed(config.seed)
-    sampler = torch.Generator(device).manual_seed(
-        config.seed + 1
-    )  # replay sampling and warm-up actions
+    # One generator for the replay sampling and the warm-up actions.
+    sampler = torch.Generator(device).manual_seed(config.seed + 1)
     algorithm = algorithm_cls(envs.obs_dim, envs.spec, config.algo, device, config.seed)
     if config.torch_compile:
         algorithm.compile()
@@ -109,17 +108,25 @@ def train(config: TrainConfig) -> dict[str, Any]:
     counters = {"env_steps": 0, "episodes": 0, "updates": 0, "best_score": -math.inf}
     min_buffer = config.batch_size
     if checkpoint is not None:
-        algorithm.load_state_dict(checkpoint["algorithm_state"])
-        normalizer.load_state_dict(checkpoint["normalizer"])
+        try:
+            algorithm.load_state_dict(checkpoint["algorithm_state"])
+            normalizer.load_state_dict(checkpoint["normalizer"])
+        except (RuntimeError, KeyError, ValueError) as err:  # e.g. other --algo.hidden-sizes
+            raise CheckpointError(
+                f"{checkpoint['path']} does not fit the requested networks: {err}"
+            ) from None
         counters.update(checkpoint["counters"])
         torch.set_rng_state(checkpoint["rng"]["torch"])
         sampler.set_state(checkpoint["rng"]["sampler"])
         buffer_path = checkpoint_dir / BUFFER_FILE
-        saved_buffer = (
-            torch.load(buffer_path, map_location=device, weights_only=True)
-            if buffer_path.exists()
-            else None
-        )
+        saved_buffer = None
+        if buffer_path.exists():
+            try:
+                saved_buffer = torch.load(buffer_path, map_location=device, weights_only=True)
+            except Exception as err:
+                raise CheckpointError(
+                    f"{buffer_path} is not a readable replay buffer: {err}"
+                ) from None
         if saved_buffer is not None and saved_buffer.get("env_steps") == counters["env_steps"]:
             buffer.load_state_dict(saved_buffer["buffer"])
         else:

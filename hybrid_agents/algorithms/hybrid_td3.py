@@ -182,3 +182,10 @@ class HybridTD3:
             getattr(self, name).load_state_dict(state[name])
         self.generator.set_state(state["generator"].cpu())
         self.num_updates = int(state["num_updates"])
+        # The config, not the saved optimiser state, decides the learning rates of a resumed run.
+        for optimizer, lr in (
+            (self.actor_optimizer, self.config.actor_lr),
+            (self.critic_optimizer, self.config.critic_lr),
+        ):
+            for group in optimizer.param_groups:
+                group["lr"] = lr

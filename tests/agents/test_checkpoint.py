@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from hybrid_agents.algorithms import get_algorithm
+from hybrid_agents.algorithms import AlgorithmConfig, get_algorithm
 from hybrid_agents.checkpoint import REQUIRED_KEYS, CheckpointError, load_checkpoint
 from hybrid_agents.config import TrainConfig
 from hybrid_agents.envs import make_vector_env
@@ -131,6 +131,7 @@ def test_corrupt_checkpoint_is_refused_and_nothing_overwritten(
         ({"env_kwargs": '{"action_form": "tuple_per_mode"}'}, "does not fit this env"),
         ({"env_kwargs": '{"num_modes": 3}'}, "does not fit this env"),
         ({"env_id": "CartPole-v1"}, "belongs to env 'HybridToyReach-v0'"),
+        ({"algo": AlgorithmConfig(hidden_sizes=(16, 16))}, "does not fit the requested networks"),
     ],
 )
 def test_incompatible_resume_is_refused(

@@ -1,0 +1,92 @@
+"""Gradient updates per second of an algorithm on random data: `python -m hybrid_agents.throughput`.
+
+Isolates the learner from the simulator, so the number says what the update costs on
+this machine (the defaults mimic HybridReach-v1: 75 observation dims, 6 joints + suction).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import torch
+import tyro
+from gymnasium import spaces
+
+from hybrid_agents.algorithms import AlgorithmConfig, get_algorithm
+from hybrid_agents.buffer import ReplayBuffer
+from hybrid_agents.config import resolve_device
+from hybrid_agents.spaces import HybridActionSpec
+
+
+@dataclass
+class ThroughputConfig:
+    """Time gradient updates on random transitions."""
+
+    algorithm: str = "hybrid_td3"
+    """Algorithm name."""
+    batch_size: int = 256
+    """Transitions per update."""
+    obs_dim: int = 75
+    """Observation dimension."""
+    joints: int = 6
+    """Continuous dimension (one block shared by 2 modes)."""
+    updates: int = 300
+    """Timed updates (after 30 warm-up updates)."""
+    device: str = "auto"
+    """Torch device."""
+    threads: int | None = None
+    """torch CPU threads (default: torch's choice)."""
+    compile: bool = False
+    """torch.compile the networks (the warm-up then includes the compilation)."""
+    algo: AlgorithmConfig = field(default_factory=AlgorithmConfig)
+    """Hyperparameters (hidden sizes matter most)."""
+
+
+def measure(config: ThroughputConfig) -> float:
+    """Updates per second."""
+    if config.threads is not None:
+        torch.set_num_threads(config.threads)
+    device = resolve_device(config.device)
+    space = spaces.Dict(
+        {"joint_vel": spaces.Box(-1, 1, (config.joints,)), "suction": spaces.Discrete(2)}
+    )
+    spec = HybridActionSpec.from_space(space)
+    algorithm = get_algorithm(config.algorithm)(config.obs_dim, spec, config.algo, device, 0)
+    if config.compile:
+        algorithm.compile()
+    n = 10_000
+    buffer = ReplayBuffer(n, config.obs_dim, spec.continuous_dim, device)
+    g = torch.Generator().manual_seed(0)
+    buffer.add(
+        torch.randn(n, config.obs_dim, generator=g),
+        torch.rand(n, spec.continuous_dim, generator=g) * 2 - 1,
+        torch.randint(2, (n,), generator=g),
+        torch.randn(n, generator=g),
+        torch.randn(n, config.obs_dim, generator=g),
+        (torch.rand(n, generator=g) < 0.05).float(),
+    )
+    sampler = torch.Generator(device).manual_seed(1)
+    for _ in range(30):
+        algorithm.update(buffer.sample(config.batch_size, sampler))
+    if device.type == "cuda":
+        torch.cuda.synchronize()
+    start = time.perf_counter()
+    for _ in range(config.updates):
+        algorithm.update(buffer.sample(config.batch_size, sampler))
+    if device.type == "cuda":
+        torch.cuda.synchronize()
+    return config.updates / (time.perf_counter() - start)
+
+
+def main() -> None:
+    config = tyro.cli(ThroughputConfig)
+    rate = measure(config)
+    print(
+        f"{config.algorithm}: {rate:.1f} updates/s (batch {config.batch_size}, hidden {config.algo.hidden_sizes}, "
+        f"threads {torch.get_num_threads()}, compile {config.compile}, device {resolve_device(config.device)})"
+    )
+
+
+if __name__ == "__main__":
+    main()
