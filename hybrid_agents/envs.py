@@ -359,13 +359,14 @@ def make_vector_env(
             kwargs["render_mode"] = render_mode
         env = gym.make(env_id, num_envs=num_envs, sim_backend="physx_cuda", **kwargs)
         if video_dir is not None:
+            from mani_skill.utils.gym_utils import find_max_episode_steps_value
             from mani_skill.utils.wrappers import RecordEpisode
 
             env = RecordEpisode(
                 env,
                 output_dir=video_dir,
                 save_trajectory=False,
-                max_steps_per_video=env.unwrapped.max_episode_steps,
+                max_steps_per_video=find_max_episode_steps_value(env),
             )
         vector = ManiSkillVectorEnv(env, num_envs, ignore_terminations=False, record_metrics=False)
         return HybridVectorEnv(vector, "maniskill", device)

@@ -54,3 +54,30 @@ def test_train_and_evaluate_hybrid_reach(robot_tasks: None, tmp_path: Path) -> N
     )
     assert report["object_split"] == "unseen" and report["num_episodes"] == 2
     assert json.loads((tmp_path / "eval.json").read_text())["env_id"] == "HybridReach-v1"
+
+
+def test_maniskill_vector_env_adapter_on_cpu(robot_tasks: None) -> None:
+    """The adapter's ManiSkillVectorEnv branch (used with physx_cuda) on a one-env CPU sim:
+    batched torch outputs, final_observation at a truncation, success from final_info."""
+    import gymnasium as gym
+    import torch
+    from mani_skill.vector.wrappers.gymnasium import ManiSkillVectorEnv
+
+    from hybrid_agents.envs import HybridVectorEnv
+
+    base = gym.make(
+        "HybridReach-v1", num_envs=1, obs_mode="state", sim_backend="physx_cpu", max_episode_steps=3
+    )
+    env = HybridVectorEnv(
+        ManiSkillVectorEnv(base, 1, ignore_terminations=False), "maniskill", "cpu"
+    )
+    obs = env.reset(seed=0)
+    assert obs.shape == (1, env.obs_dim) and env.spec.form == "dict"
+    for _ in range(3):
+        step = env.step(torch.zeros(1, dtype=torch.long), torch.zeros(1, env.spec.continuous_dim))
+        if step.episodes:
+            break
+    assert step.episodes and step.episodes[0].success is not None
+    if step.truncated.all():
+        assert not torch.equal(step.next_obs, step.obs)  # the final observation, not the reset one
+    env.close()
