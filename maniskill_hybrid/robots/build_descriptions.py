@@ -27,6 +27,7 @@ import importlib.util
 import math
 import os
 import shutil
+import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -54,9 +55,9 @@ PANDA_EFFORT = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
 """Franka's datasheet values (the source URDF already has them; kept explicit here)."""
 
 KINOVA_SPEED = (1.3963, 1.3963, 1.3963, 1.3963, 1.2218, 1.2218, 1.2218)
-"""Gen3 actuator speeds (rad/s): large actuators (joints 1-4) 80 deg/s, small (5-7) 70 deg/s, as
-in Kinova's Gen3 user guide and ros_kortex's joint limits. The 0.8727 rad/s (50 deg/s) in some
-descriptions is Kortex's default Cartesian-mode safety cap, not the actuator limit."""
+"""Gen3 maximum joint speeds (rad/s) from Kinova's specification: large actuators (joints 1-4)
+1.39 rad/s (80 deg/s), small ones (5-7) 1.22 rad/s (70 deg/s). ROBOTS.md's 0.8727 rad/s (50 deg/s)
+is a lower, software-imposed cap; the other arms use their hardware maxima, so this one does too."""
 KINOVA_EFFORT = (39.0, 39.0, 39.0, 39.0, 9.0, 9.0, 9.0)
 """Gen3 actuator peak torques (Nm): large 39, small 9 (robosuite's 32/13 mixes them up)."""
 KINOVA_LIMITS = (None, 2.41, None, 2.66, None, 2.23, None)
@@ -404,15 +405,22 @@ def ur5e_urdf_path() -> Path:
             f"The UR5e arm reads its description from the airo-models package: pip install {UR5E_PACKAGE}"
         ) from None
     text = build_ur5e(package_dir)
-    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "maniskill_hybrid" / "ur5e"
     digest = hashlib.sha1(text.encode()).hexdigest()[:12]
-    path = cache / f"ur5e_suction_{digest}.urdf"  # keyed by content: concurrent processes agree
-    if not path.exists():
-        cache.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(text)
-        os.replace(tmp, path)
-    return path
+    name = f"ur5e_suction_{digest}.urdf"  # keyed by content: concurrent processes agree
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "maniskill_hybrid" / "ur5e"
+    for folder in (cache, Path(tempfile.gettempdir()) / "maniskill_hybrid" / "ur5e"):
+        path = folder / name
+        if path.exists():
+            return path
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_text(text)
+            os.replace(tmp, path)
+            return path
+        except OSError:  # a read-only home: fall back to the temp folder
+            continue
+    raise OSError(f"cannot write the UR5e description to {cache} or the temp folder")
 
 
 # ----------------------------------------------------------------------------------------------

@@ -10,6 +10,8 @@ from mani_skill.agents.registration import register_agent
 from .build_descriptions import KINOVA_EFFORT, KINOVA_JOINTS, KINOVA_SPEED, urdf_path
 from .suction_arm import SuctionArm
 
+# Cup 0.24 m above the spawn centre (-0.165, 0), pointing down, in Kinova's elbow-up posture
+# (joints 3 and 7 at pi and pi/2; solved by IK from the base at x = -0.615).
 HOME_QPOS = np.array([0.0, 0.4909, 3.1416, -1.7227, 0.0, -0.928, 1.5708])
 
 
@@ -23,6 +25,7 @@ class KinovaSuction(SuctionArm):
     arm_joint_names = list(KINOVA_JOINTS)
     speed_limits = list(KINOVA_SPEED)
     effort_limits = list(KINOVA_EFFORT)
+    # Damping/stiffness = 0.05 s: ~0.04 rad lag at full speed; gravity would sag it 0.006 rad.
     stiffness = [2500.0, 2500.0, 2500.0, 2500.0, 600.0, 600.0, 600.0]
     damping = [125.0, 125.0, 125.0, 125.0, 30.0, 30.0, 30.0]
     base_link_names = ("base_link", "shoulder_link")

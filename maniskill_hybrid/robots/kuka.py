@@ -10,6 +10,8 @@ from mani_skill.agents.registration import register_agent
 from .build_descriptions import KUKA_EFFORT, KUKA_JOINTS, KUKA_SPEED, urdf_path
 from .suction_arm import SuctionArm
 
+# Cup 0.24 m above the spawn centre (-0.165, 0), pointing down, elbow up (solved by IK from the
+# base at x = -0.715: the tip sits 0.55 m in front of it).
 HOME_QPOS = np.array([0.0, 0.6486, 0.0, -1.6588, 0.0, 0.8342, 0.0])
 
 
@@ -23,6 +25,8 @@ class KukaSuction(SuctionArm):
     arm_joint_names = list(KUKA_JOINTS)
     speed_limits = list(KUKA_SPEED)
     effort_limits = list(KUKA_EFFORT)
+    # Damping/stiffness = 0.05 s: the PD lags ~0.07 rad behind a full-speed target; gravity
+    # (off in the tasks, as ManiSkill balances it) would sag the home pose by 0.004 rad.
     stiffness = [8000.0, 8000.0, 4400.0, 4400.0, 2750.0, 1000.0, 1000.0]
     damping = [400.0, 400.0, 220.0, 220.0, 140.0, 50.0, 50.0]
     base_link_names = ("lbr_iiwa_link_0", "lbr_iiwa_link_1")

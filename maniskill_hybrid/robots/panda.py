@@ -10,6 +10,8 @@ from mani_skill.agents.registration import register_agent
 from .build_descriptions import PANDA_EFFORT, PANDA_JOINTS, PANDA_SPEED, urdf_path
 from .suction_arm import SuctionArm
 
+# Cup 0.24 m above the spawn centre (-0.165, 0), pointing down (solved by IK from the base at
+# x = -0.615, where ManiSkill's own tasks put the Panda).
 HOME_QPOS = np.array([0.0, -0.0797, 0.0, -2.5441, 0.0, 2.4644, 0.785])
 
 
@@ -23,6 +25,7 @@ class PandaSuction(SuctionArm):
     arm_joint_names = list(PANDA_JOINTS)
     speed_limits = list(PANDA_SPEED)
     effort_limits = list(PANDA_EFFORT)
+    # Damping/stiffness = 0.05 s: ~0.07 rad lag at full speed; gravity would sag it 0.006 rad.
     stiffness = [4000.0, 4000.0, 4000.0, 4000.0, 600.0, 600.0, 600.0]
     damping = [200.0, 200.0, 200.0, 200.0, 30.0, 30.0, 30.0]
     base_link_names = ("panda_link0", "panda_link1")

@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 import tyro
 from mani_skill.utils import sapien_utils
-from PIL import Image, ImageDraw
+from PIL import Image, ImageDraw, ImageFont
 
 from . import ROBOTS
 
@@ -52,8 +52,9 @@ def main(args: Args) -> None:
     for robot in args.robots:
         tile = Image.fromarray(render_home(robot, args.seed))
         draw = ImageDraw.Draw(tile)
-        draw.rectangle([0, 0, 12 + 11 * len(robot), 26], fill=(255, 255, 255))
-        draw.text((6, 7), robot, fill=(0, 0, 0))
+        font = ImageFont.load_default(size=26)
+        label = f"{robot} ({ROBOTS[robot].uid}, {len(ROBOTS[robot].arm_joint_names)} DoF)"
+        draw.text((12, 10), label, fill=(255, 255, 255), font=font)
         tiles.append(tile)
     width, height = tiles[0].size
     sheet = Image.new("RGB", (width * len(tiles), height), (255, 255, 255))

@@ -112,3 +112,39 @@ def test_full_command_moves_each_joint_at_its_speed_limit(arm_env, arm):
         assert target == pytest.approx(start[joint] + 4 * vmax[joint] * dt, abs=1e-5)
         moved = float(base.agent.robot.get_qpos()[0, joint]) - start[joint]
         assert moved == pytest.approx(4 * vmax[joint] * dt, abs=0.1 * vmax[joint])  # lag < 0.1 s of motion
+
+
+def _reach(model, tip_index: int, q: np.ndarray, target: np.ndarray, limits: np.ndarray, margin: float):
+    """Damped least squares toward ``target`` with the cup pointing down, joints kept in limits."""
+    for _ in range(300):
+        model.compute_forward_kinematics(q)
+        pose = model.get_link_pose(tip_index)
+        axis = pose.to_transformation_matrix()[:3, 2]
+        error = np.concatenate([target - pose.p, np.cross(axis, [0.0, 0.0, -1.0])])
+        if np.linalg.norm(error) < 1e-4:
+            break
+        model.compute_full_jacobian(q)
+        jac = model.get_link_jacobian(tip_index, local=False)
+        q = q + jac.T @ np.linalg.solve(jac @ jac.T + 1e-4 * np.eye(6), error)
+        q = np.clip(q, limits[:, 0] + margin, limits[:, 1] - margin)
+    return q, float(np.linalg.norm(error))
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_base_placement_reaches_the_whole_workspace(arm_env, arm):
+    """Corners of the spawn region, on the table and 0.4 m up: reachable pointing down, inside limits."""
+    env = arm_env("HybridReach-v1", arm)
+    env.reset(seed=0)
+    base = env.unwrapped
+    model = base.agent.robot._objs[0].create_pinocchio_model()
+    tip_index = [link.name for link in base.agent.robot.get_links()].index(base.agent.tip_link_name)
+    limits = base.agent.robot.get_qlimits()[0].numpy().astype(np.float64)
+    cfg = base.task_cfg
+    for dx in (-1, 1):
+        for dy in (-1, 1):
+            for z in (0.01, 0.4):
+                world = np.array([cfg.spawn_center[0] + dx * cfg.spawn_half_size[0],
+                                  cfg.spawn_center[1] + dy * cfg.spawn_half_size[1], z])
+                q, error = _reach(model, tip_index, np.asarray(ROBOTS[arm].home_qpos, np.float64),
+                                  world - np.asarray(cfg.base_pose), limits, base.joint_limit_margin + 0.05)
+                assert error < 1e-3, f"{arm} cannot reach {world.round(3)} pointing down (error {error:.4f})"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -19,7 +20,8 @@ SOURCES = {"kuka": "pybullet_data", "panda": "mani_skill", "kinova": "robosuite"
 
 @pytest.mark.parametrize("arm", sorted(bd.BUILDERS))
 def test_committed_description_matches_generator(arm):
-    pytest.importorskip(SOURCES[arm], reason=f"the {arm} source package is not installed")
+    if importlib.util.find_spec(SOURCES[arm]) is None:  # find, not import: robosuite lacks its deps
+        pytest.skip(f"{SOURCES[arm]} (the {arm} source) is not installed")
     desc = bd.BUILDERS[arm]()
     hint = "run python -m maniskill_hybrid.robots.build_descriptions"
     path = bd.urdf_path(arm)
@@ -105,7 +107,8 @@ def _mjcf_flange(q: np.ndarray) -> np.ndarray:
 
 
 def test_kinova_conversion_matches_the_mjcf(arm_env):
-    pytest.importorskip("robosuite", reason="robosuite (the Kinova source) is not installed")
+    if importlib.util.find_spec("robosuite") is None:
+        pytest.skip("robosuite (the Kinova source) is not installed")
     env = arm_env("HybridReach-v1", "kinova")
     env.reset(seed=0)
     model = env.unwrapped.agent.robot._objs[0].create_pinocchio_model()
