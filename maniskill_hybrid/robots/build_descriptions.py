@@ -29,7 +29,7 @@ import os
 import shutil
 import tempfile
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -152,19 +152,17 @@ def _strip(root: ET.Element, drop_links: Sequence[str] = ()) -> list[ET.Element]
     return kept
 
 
-def _set_limits(elements: list[ET.Element], joints: Sequence[str], speed: Sequence[float], effort: Sequence[float],
-                bounds: Sequence[tuple[float, float] | None] | None = None) -> None:
+def _set_limits(elements: list[ET.Element], joints: Sequence[str], speed: Sequence[float],
+                effort: Sequence[float]) -> None:
+    """Write the datasheet speed and torque of each named joint into its ``<limit>``."""
     by_name = {e.get("name"): e for e in elements if e.tag == "joint"}
     for i, name in enumerate(joints):
         limit = by_name[name].find("limit")
         limit.set("effort", f"{effort[i]:g}")
         limit.set("velocity", f"{speed[i]:g}")
-        if bounds is not None and bounds[i] is not None:
-            limit.set("lower", f"{bounds[i][0]:.6g}")
-            limit.set("upper", f"{bounds[i][1]:.6g}")
 
 
-def _rewrite_meshes(elements: list[ET.Element], rename) -> None:
+def _rewrite_meshes(elements: list[ET.Element], rename: Callable[[str], str]) -> None:
     for element in elements:
         for mesh in element.iter("mesh"):
             mesh.set("filename", rename(mesh.get("filename")))

@@ -148,3 +148,24 @@ def test_base_placement_reaches_the_whole_workspace(arm_env, arm):
                 q, error = _reach(model, tip_index, np.asarray(ROBOTS[arm].home_qpos, np.float64),
                                   world - np.asarray(cfg.base_pose), limits, base.joint_limit_margin + 0.05)
                 assert error < 1e-3, f"{arm} cannot reach {world.round(3)} pointing down (error {error:.4f})"
+
+
+@pytest.mark.gpu
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
+@pytest.mark.parametrize("arm", ARMS)
+def test_gpu_many_envs(arm):
+    """physx_cuda with kinematic suction: batched reset, steps and state round trip per arm."""
+    import gymnasium as gym
+
+    env = gym.make("HybridPut-v1", robot_uids=arm, num_envs=8, obs_mode="state", sim_backend="physx_cuda")
+    obs, _ = env.reset(seed=0)
+    base = env.unwrapped
+    assert base.suction.mode == "kinematic" and obs.shape[0] == 8
+    for _ in range(5):
+        action = {"joint_vel": torch.zeros(8, DOF[arm], device=base.device),
+                  "suction": torch.ones(8, dtype=torch.long, device=base.device)}
+        obs, reward, terminated, truncated, info = env.step(action)
+    assert torch.isfinite(obs).all() and reward.shape == (8,)
+    assert not info["self_collision"].any()
+    base.set_state_dict(base.get_state_dict())
+    env.close()
