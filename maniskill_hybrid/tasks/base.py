@@ -175,13 +175,8 @@ class HybridTaskEnv(BaseEnv):
             b = len(env_idx)
             rng = self._batched_episode_rng
             idx = env_idx.cpu().numpy()
-            home = np.asarray(self.agent.home_qpos, dtype=np.float32)
-            noise = np.stack([rng[i].normal(0, self.robot_init_qpos_noise, home.shape) for i in idx])
-            qpos = torch.as_tensor(home + noise, dtype=torch.float32)
-            self.agent.reset(qpos)
-            self.agent.robot.set_pose(sapien.Pose(p=list(self.task_cfg.base_pose)))
-            self.suction.reset(env_idx)
-
+            # The scene is drawn before the arm's joint noise, so that one seed gives the same
+            # objects and goal on every arm (6 and 7 DoF draw different amounts of noise).
             chosen = self.pool.deal(env_idx, rng)
             half = self.pool.half_extents[env_idx[:, None], chosen]  # [b, A, 3]
             radius = self.pool.footprint_radius[env_idx[:, None], chosen].cpu().numpy()
@@ -192,6 +187,13 @@ class HybridTaskEnv(BaseEnv):
             yaw = torch.as_tensor(np.stack([rng[i].uniform(-np.pi, np.pi, self.pool.num_active) for i in idx]))
             self.pool.place(env_idx, torch.as_tensor(xy), yaw.float())
             self.pool.randomize_physics(env_idx, rng)
+
+            home = np.asarray(self.agent.home_qpos, dtype=np.float32)
+            noise = np.stack([rng[i].normal(0, self.robot_init_qpos_noise, home.shape) for i in idx])
+            qpos = torch.as_tensor(home + noise, dtype=torch.float32)
+            self.agent.reset(qpos)
+            self.agent.robot.set_pose(sapien.Pose(p=list(self.task_cfg.base_pose)))
+            self.suction.reset(env_idx)
 
             self.goal_pos[env_idx] = torch.as_tensor(goals)
             if self.goal_site is not None:
@@ -207,8 +209,8 @@ class HybridTaskEnv(BaseEnv):
         """Target, goal and distractor positions for one env (numpy, that env's own RNG).
 
         Distractors are placed by rejection so that no two footprints overlap and none covers
-        the goal; one that finds no free spot within 200 tries is placed at the last try's
-        spot's nearest free ring, which never happened with the default counts.
+        the goal; one that finds no free spot within 200 tries stays at its last try (it may
+        then touch a neighbour; with the default counts the region has ample room).
         """
         center = np.asarray(self.task_cfg.spawn_center)
         extent = np.asarray(self.task_cfg.spawn_half_size)
