@@ -10,7 +10,7 @@ Two ways to hold what is attached, behind one interface:
 - ``"drive"`` (CPU): a PhysX drive with all limits zero is created between tip and object at
   attach time and removed at release. The hold is rigid and the arm carries the load.
 - ``"kinematic"`` (CPU and GPU): drive setters are before-GPU-init and not batched, so a drive
-  cannot be toggled per env. Instead, before every physics substep the held objects are set to
+  cannot be toggled per env. Instead, after every physics substep the held objects are set to
   the tip pose times the grasp offset, with the tip's velocities, under a batched mask.
 """
 
@@ -156,16 +156,27 @@ class SuctionCup:
             body.set_solver_position_iterations(position)
             body.set_solver_velocity_iterations(velocity)
 
-    def before_substep(self) -> None:
-        """Kinematic hold: move held objects with the tip (batched over envs)."""
+    def after_substep(self) -> None:
+        """Kinematic hold: after every physics substep, put held objects back on the tip.
+
+        Snapping after (not before) the substep leaves the object exactly at its grasp pose
+        whenever the task reads the state; with the tip's velocities it also moves right during
+        the next substep, so its contacts with other bodies stay physical. Under GPU
+        simulation the substep's results are fetched first (ManiSkill fetches only once per
+        control step) and the edited rows applied back.
+        """
         if self.mode != "kinematic" or not self.attached.any():
             return
+        px = self.env.scene.px
+        if self.env.gpu_sim_enabled:
+            px.gpu_fetch_rigid_dynamic_data()
+            px.gpu_fetch_articulation_link_pose()
+            px.gpu_fetch_articulation_link_velocity()
         tip = self.arm.tip_raw_pose()
         q = quat_mul(tip[:, 3:], self.grasp_pose[:, 3:])
         p = tip[:, :3] + quat_rotate(tip[:, 3:], self.grasp_pose[:, :3])
-        lin = self.tip.linear_velocity
         ang = self.tip.angular_velocity
-        lin = lin + torch.cross(ang, p - tip[:, :3], dim=-1)
+        lin = self.tip.linear_velocity + torch.cross(ang, p - tip[:, :3], dim=-1)
         for k, actor in enumerate(self.pool.actors):
             mask = self.held == k
             if not mask.any():
@@ -184,7 +195,7 @@ class SuctionCup:
             actor.set_linear_velocity(v)
             actor.set_angular_velocity(w)
         if self.env.gpu_sim_enabled:
-            self.env.scene.px.gpu_apply_rigid_dynamic_data()
+            px.gpu_apply_rigid_dynamic_data()
 
     # -- state ----------------------------------------------------------------------------------
     def get_state(self) -> dict[str, torch.Tensor]:

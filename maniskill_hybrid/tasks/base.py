@@ -268,8 +268,8 @@ class HybridTaskEnv(BaseEnv):
         self._prev_potential = self._next_potential.clone()
         return obs, reward, terminated, truncated, info
 
-    def _before_simulation_step(self):
-        self.suction.before_substep()
+    def _after_simulation_step(self):
+        self.suction.after_substep()
 
     # ------------------------------------------------------------------------------------------
     # Evaluation: success, failure and every reward term
