@@ -30,7 +30,7 @@ system:
 	bash scripts/setup_system.sh
 
 demo: setup
-	$(BIN)/python -m maniskill_hybrid.demo
+	$(BIN)/python -m hybrid_agents.demo
 
 test: setup
 	$(BIN)/python -m pytest

@@ -182,9 +182,14 @@ def make_single_env(
         from mani_skill.utils.wrappers.gymnasium import CPUGymWrapper
 
         kwargs.setdefault("obs_mode", "state")
+        if not torch.cuda.is_available():  # render on the CPU (lavapipe) without a warning
+            kwargs.setdefault("render_backend", "cpu")
         env = CPUGymWrapper(gym.make(env_id, num_envs=1, sim_backend="physx_cpu", **kwargs))
     else:
         env = gym.make(env_id, **kwargs)
+    if max_episode_steps is not None and hasattr(env.unwrapped, "max_episode_steps"):
+        # Tasks that apply a time-out penalty read their limit from this attribute.
+        env.unwrapped.max_episode_steps = max_episode_steps
     if video_dir is not None:
         env = VideoRecorder(env, video_dir, prefix=video_prefix)
     return env
@@ -358,6 +363,8 @@ def make_vector_env(
         if render_mode is not None:
             kwargs["render_mode"] = render_mode
         env = gym.make(env_id, num_envs=num_envs, sim_backend="physx_cuda", **kwargs)
+        if max_episode_steps is not None and hasattr(env.unwrapped, "max_episode_steps"):
+            env.unwrapped.max_episode_steps = max_episode_steps
         if video_dir is not None:
             from mani_skill.utils.gym_utils import find_max_episode_steps_value
             from mani_skill.utils.wrappers import RecordEpisode

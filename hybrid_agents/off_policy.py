@@ -95,8 +95,9 @@ def train(config: TrainConfig) -> dict[str, Any]:
         check_compatible(checkpoint, config.algorithm, spaces)
 
     # -- build the agent, then restore it when resuming
-    if config.torch_threads is not None:
-        torch.set_num_threads(config.torch_threads)
+    threads = config.torch_threads if config.torch_threads is not None else (1 if device.type == "cpu" else None)
+    if threads is not None:
+        torch.set_num_threads(threads)
     torch.manual_seed(config.seed)
     # One generator for the replay sampling and the warm-up actions.
     sampler = torch.Generator(device).manual_seed(config.seed + 1)
