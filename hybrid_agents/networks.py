@@ -60,10 +60,14 @@ class EnsembleLinear(nn.Module):
 
 
 class CriticEnsemble(nn.Module):
-    """E critics Q_i(s, a_c, a_d); the mode enters as a one-hot vector.
+    """E critics Q_i(s, a_c, a_d), in one of two layouts.
 
-    With per-mode parameter blocks, `mode_mask` [K, C] zeroes the blocks of the modes not
-    taken (the MP-DQN idea), so Q(s, a_c, k) depends only on the parameters mode k uses.
+    - ``mode_heads`` (the default when all modes share one parameter block): an MLP of
+      (s, a_c) with K outputs, Q_i(s, a_c, k) = output k. The sums over the K modes in the
+      weighted target and in the actor loss then cost one pass instead of K.
+    - one-hot (per-mode parameter blocks): the mode enters as a one-hot vector and
+      `mode_mask` [K, C] zeroes the blocks of the modes not taken (the MP-DQN idea), so
+      Q(s, a_c, k) depends only on the parameters mode k uses; all modes cost K passes.
     """
 
     def __init__(
@@ -74,10 +78,16 @@ class CriticEnsemble(nn.Module):
         hidden_sizes: Sequence[int],
         num_critics: int = 2,
         mode_mask: torch.Tensor | None = None,
+        mode_heads: bool = False,
     ) -> None:
         super().__init__()
-        self.num_modes, self.num_critics = num_modes, num_critics
-        sizes = [obs_dim + continuous_dim + num_modes, *hidden_sizes, 1]
+        if mode_heads and mode_mask is not None:
+            raise ValueError("mode_heads needs one shared parameter block (no per-mode mask)")
+        self.num_modes, self.num_critics, self.mode_heads = num_modes, num_critics, mode_heads
+        if mode_heads:
+            sizes = [obs_dim + continuous_dim, *hidden_sizes, num_modes]
+        else:
+            sizes = [obs_dim + continuous_dim + num_modes, *hidden_sizes, 1]
         self.layers = nn.ModuleList(
             EnsembleLinear(num_critics, n_in, n_out)
             for n_in, n_out in zip(sizes[:-1], sizes[1:], strict=True)
@@ -87,19 +97,29 @@ class CriticEnsemble(nn.Module):
             mode_mask if mode_mask is not None else torch.ones(num_modes, continuous_dim),
         )
 
-    def forward(self, obs: torch.Tensor, a_c: torch.Tensor, a_d: torch.Tensor) -> torch.Tensor:
-        """Q values of the given modes: [E, B]."""
-        one_hot = F.one_hot(a_d.long(), self.num_modes).to(obs.dtype)
-        x = torch.cat([obs, a_c * self.mode_mask[a_d.long()], one_hot], dim=-1)
+    def _mlp(self, x: torch.Tensor) -> torch.Tensor:
+        """[B, in] -> [E, B, out] through every member."""
         x = x.unsqueeze(0).expand(self.num_critics, *x.shape)
         for i, layer in enumerate(self.layers):
             x = layer(x)
             if i < len(self.layers) - 1:
                 x = F.relu(x)
-        return x.squeeze(-1)
+        return x
+
+    def forward(self, obs: torch.Tensor, a_c: torch.Tensor, a_d: torch.Tensor) -> torch.Tensor:
+        """Q values of the given modes: [E, B]."""
+        if self.mode_heads:
+            q = self._mlp(torch.cat([obs, a_c], dim=-1))
+            index = a_d.long().view(1, -1, 1).expand(self.num_critics, -1, 1)
+            return q.gather(-1, index).squeeze(-1)
+        one_hot = F.one_hot(a_d.long(), self.num_modes).to(obs.dtype)
+        x = torch.cat([obs, a_c * self.mode_mask[a_d.long()], one_hot], dim=-1)
+        return self._mlp(x).squeeze(-1)
 
     def all_modes(self, obs: torch.Tensor, a_c: torch.Tensor) -> torch.Tensor:
         """Q(s, a_c, k) for every mode k at the same a_c: [E, B, K]."""
+        if self.mode_heads:
+            return self._mlp(torch.cat([obs, a_c], dim=-1))
         batch, k = obs.shape[0], self.num_modes
         modes = torch.arange(k, device=obs.device).repeat(batch)
         q = self.forward(obs.repeat_interleave(k, 0), a_c.repeat_interleave(k, 0), modes)

@@ -51,13 +51,13 @@ class HybridTD3:
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(seed)
             k, c, hidden = spec.num_modes, spec.continuous_dim, self.config.hidden_sizes
-            mask = (
-                torch.as_tensor(spec.mode_mask()) if self.config.mask_inactive_parameters else None
-            )
+            per_mode = not spec.shared_parameters and self.config.mask_inactive_parameters
+            mask = torch.as_tensor(spec.mode_mask()) if per_mode else None
+            heads = self.config.critic_mode_heads and mask is None
             self.actor = HybridActor(obs_dim, k, c, hidden).to(self.device)
-            self.critic = CriticEnsemble(obs_dim, k, c, hidden, self.num_critics, mask).to(
-                self.device
-            )
+            self.critic = CriticEnsemble(
+                obs_dim, k, c, hidden, self.num_critics, mask, mode_heads=heads
+            ).to(self.device)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=self.config.actor_lr)

@@ -61,10 +61,16 @@ def np_critic(
     mode: int,
     mask: np.ndarray,
 ) -> np.ndarray:
-    """Q_member(s, a_c, mode) [B]; per-mode blocks see only the parameters of `mode`."""
-    one_hot = np.zeros((obs.shape[0], mask.shape[0]))
-    one_hot[:, mode] = 1.0
-    h = np.concatenate([obs, a_c * mask[mode], one_hot], axis=1)
+    """Q_member(s, a_c, mode) [B]; per-mode blocks see only the parameters of `mode`.
+
+    Two layouts: mode heads (input (s, a_c), output k is Q(s, a_c, k)) and one-hot (the mode
+    is an input, the output is Q)."""
+    if critic.mode_heads:
+        h = np.concatenate([obs, a_c], axis=1)
+    else:
+        one_hot = np.zeros((obs.shape[0], mask.shape[0]))
+        one_hot[:, mode] = 1.0
+        h = np.concatenate([obs, a_c * mask[mode], one_hot], axis=1)
     layers = list(critic.layers)
     for i, layer in enumerate(layers):
         h = (
@@ -73,7 +79,7 @@ def np_critic(
         )
         if i < len(layers) - 1:
             h = np.maximum(h, 0.0)
-    return h[:, 0]
+    return h[:, mode] if critic.mode_heads else h[:, 0]
 
 
 def make_algorithm(cls: type[HybridTD3], space: spaces.Space, **config) -> HybridTD3:
@@ -112,9 +118,11 @@ def smoothing_noise(algo: HybridTD3, shape: tuple[int, int]) -> np.ndarray:
     )
 
 
+@pytest.mark.parametrize("mode_heads", [True, False], ids=["mode_heads", "one_hot"])
 @pytest.mark.parametrize("space_name", list(SPACES))
-def test_weighted_clipped_target(space_name: str) -> None:
-    algo = make_algorithm(HybridTD3, SPACES[space_name])
+def test_weighted_clipped_target(space_name: str, mode_heads: bool) -> None:
+    algo = make_algorithm(HybridTD3, SPACES[space_name], critic_mode_heads=mode_heads)
+    assert algo.critic.mode_heads == (mode_heads and algo.spec.shared_parameters)
     spec, batch = algo.spec, make_batch(algo.spec)
     s2 = batch.next_observations.double().numpy()
     noise = smoothing_noise(algo, (s2.shape[0], spec.continuous_dim))
@@ -133,9 +141,10 @@ def test_weighted_clipped_target(space_name: str) -> None:
     )
 
 
+@pytest.mark.parametrize("mode_heads", [True, False], ids=["mode_heads", "one_hot"])
 @pytest.mark.parametrize("space_name", list(SPACES))
-def test_actor_loss(space_name: str) -> None:
-    algo = make_algorithm(HybridTD3, SPACES[space_name])
+def test_actor_loss(space_name: str, mode_heads: bool) -> None:
+    algo = make_algorithm(HybridTD3, SPACES[space_name], critic_mode_heads=mode_heads)
     spec, obs = algo.spec, make_batch(algo.spec).observations
     s = obs.double().numpy()
     probs, mu = np_actor(algo.actor, s)
