@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from .geometry import quat_to_matrix
 from .tasks.base import HybridTaskEnv
 
 DOWN = np.array([0.0, 0.0, -1.0])
@@ -66,20 +67,24 @@ class ScriptedExpert:
         self.phase = "approach"
         self._release_height: float | None = None
         self._lift_height = 0.0
+        self._grasp: tuple[int, np.ndarray, np.ndarray] | None = None
+        """(target, grasp point in the object's frame, the object's up axis when chosen)."""
 
     # -- state ----------------------------------------------------------------------------------
     def _target_state(self):
         env = self.env
         target = env.pool.chosen[:, 0]
         raw = env.pool.raw_pose_of(target)
-        points, normals = env.pool.surface_of(target, raw, normals=True)
-        points, normals, raw = points[0].numpy(), normals[0].numpy(), raw[0].numpy()
-        up = normals[:, 2] > 0.9
-        if not up.any():  # no flat top face: take the highest points
-            up = points[:, 2] >= points[:, 2].max() - 0.003
-        candidates = points[up]
-        grasp = candidates[np.argmin(np.linalg.norm(candidates[:, :2] - raw[:2], axis=1))]
-        return raw, grasp
+        rotation = quat_to_matrix(raw[:, 3:])[0].numpy()
+        raw = raw[0].numpy()
+        k = int(target[0])
+        # The grasp point is chosen once per episode (in the object's frame) and again only if
+        # the object is turned over: the choice looks at the whole surface (~30 ms).
+        if self._grasp is None or self._grasp[0] != k or float(self._grasp[2] @ rotation[:, 2]) < 0.94:
+            points, normals = env.pool.surface_of(target, torch.as_tensor(raw)[None], normals=True)
+            grasp = _grasp_point(points[0].numpy(), normals[0].numpy(), raw[:2])
+            self._grasp = (k, rotation.T @ (grasp - raw[:3]), rotation[:, 2].copy())
+        return raw, rotation @ self._grasp[1] + raw[:3]
 
     # -- control --------------------------------------------------------------------------------
     def _joint_velocity(self, tip: np.ndarray, axis: np.ndarray, goal: np.ndarray, max_speed: float) -> np.ndarray:
@@ -157,6 +162,28 @@ class ScriptedExpert:
 
         joint_vel = self._joint_velocity(tip, axis, waypoint, speed)
         return {"joint_vel": joint_vel.astype(np.float32), "suction": int(suction)}
+
+
+CUP_RADIUS = 0.016
+"""m: the cup's face; the grasp point needs that much free space around it."""
+
+
+def _grasp_point(points: np.ndarray, normals: np.ndarray, centre_xy: np.ndarray) -> np.ndarray:
+    """Where to put the cup on a surface sample (world frame): an upward face the cup can reach
+    (nothing within its radius rises above it: not a pocket, a lower step or the floor seen
+    through a hole) with the most flat face around it, nearest the object's centre."""
+    up = normals[:, 2] > 0.9
+    if not up.any():  # no flat top face: take the highest points
+        up = points[:, 2] >= points[:, 2].max() - 0.003
+    candidates = np.flatnonzero(up)
+    near = np.linalg.norm(points[candidates, None, :2] - points[None, :, :2], axis=-1) < CUP_RADIUS
+    rise = points[None, :, 2] - points[candidates, None, 2]
+    clear = ~(near & (rise > 0.004)).any(axis=1)
+    support = (near & up[None, :] & (np.abs(rise) < 0.004)).sum(axis=1)
+    if clear.any():
+        support = np.where(clear, support, -1)
+    best = candidates[support >= 0.7 * support.max()]
+    return points[best[np.argmin(np.linalg.norm(points[best, :2] - centre_xy, axis=1))]]
 
 
 def run_episode(env, expert: ScriptedExpert, seed: int | None = None) -> dict:

@@ -17,7 +17,7 @@ from mani_skill.utils.structs.actor import Actor
 from mani_skill.utils.structs.pose import Pose
 
 from ..geometry import quat_from_yaw, quat_to_matrix
-from .catalog import SURFACE_POINTS, AssetError, ObjectSpec
+from .catalog import SURFACE_POINTS, ObjectSpec
 
 PARK_ORIGIN = (3.0, 3.0)
 """Where unused objects rest, on the floor, far outside every arm's reach."""
@@ -72,8 +72,7 @@ class ObjectPool:
                 builder.set_scene_idxs([i])
                 actor = builder.build(name=f"pool{k}_env{i}_{spec.name}")
                 body = actor._bodies[0]
-                if len(body.get_collision_shapes()) == 0:
-                    raise AssetError(f"Object {spec.name!r} built with no collision shapes (coacd output empty?)")
+                spec.check_built(body)
                 # Mean of the range at build; resampled per episode on CPU, fixed per env on GPU.
                 mass = float(np.mean(spec.mass_range)) if not self.env.gpu_sim_enabled else float(rng[i].uniform(*spec.mass_range))
                 _set_mass(body, mass)
@@ -87,13 +86,17 @@ class ObjectPool:
         pts = np.zeros((n_env, m, SURFACE_POINTS, 3), np.float32)
         nrm = np.zeros_like(pts)
         half = np.zeros((n_env, m, 3), np.float32)
+        rest = np.zeros((n_env, m), np.float32)
         for i in range(n_env):
             for k in range(m):
                 spec = self.specs[self.spec_index[i, k]]
                 pts[i, k], nrm[i, k] = spec.surface_sample()
                 half[i, k] = spec.half_extents
+                rest[i, k] = _rest_height(spec)
         t = lambda a: torch.as_tensor(a, device=self.device)  # noqa: E731
         self.local_points, self.local_normals, self.half_extents = t(pts), t(nrm), t(half)
+        self.rest_height = t(rest)
+        """[N, M] height of each object's origin above the surface it rests on."""
         self.footprint_radius = torch.linalg.norm(self.half_extents[..., :2], dim=-1)
         self.chosen = torch.zeros((n_env, self.num_active), dtype=torch.long, device=self.device)
         self.chosen[:] = torch.arange(self.num_active, device=self.device)
@@ -102,7 +105,7 @@ class ObjectPool:
 
     def _park_pose_np(self, k: int, spec: ObjectSpec) -> sapien.Pose:
         x = PARK_ORIGIN[0] + PARK_SPACING * k
-        return sapien.Pose(p=[x, PARK_ORIGIN[1], self.floor_z + float(spec.half_extents[2]) + 0.002])
+        return sapien.Pose(p=[x, PARK_ORIGIN[1], self.floor_z + _rest_height(spec)])
 
     # -- reset time ---------------------------------------------------------------------------
     def deal(self, env_idx: torch.Tensor, rng) -> torch.Tensor:
@@ -117,11 +120,11 @@ class ObjectPool:
         b = len(env_idx)
         chosen = self.chosen[env_idx]  # [b, A]
         for k, actor in enumerate(self.actors):
-            half_z = self.half_extents[env_idx, k, 2]
+            rest = self.rest_height[env_idx, k]
             park = torch.tensor([PARK_ORIGIN[0] + PARK_SPACING * k, PARK_ORIGIN[1]], device=self.device)
             p = torch.zeros((b, 3), device=self.device)
             p[:, :2] = park
-            p[:, 2] = self.floor_z + half_z + 0.002
+            p[:, 2] = self.floor_z + rest
             q = torch.zeros((b, 4), device=self.device)
             q[:, 0] = 1
             slot_hit = chosen == k  # [b, A]
@@ -130,7 +133,7 @@ class ObjectPool:
                 slot = slot_hit.float().argmax(dim=1)
                 rows = torch.arange(b, device=self.device)
                 p[active, :2] = xy[rows, slot][active]
-                p[active, 2] = half_z[active] + 0.001
+                p[active, 2] = rest[active]
                 q[active] = quat_from_yaw(yaw[rows, slot])[active]
             actor.set_pose(Pose.create_from_pq(p, q))
 
@@ -182,6 +185,18 @@ class ObjectPool:
 
     def spec_of(self, env: int, index: int) -> ObjectSpec:
         return self.specs[self.spec_index[env, index]]
+
+
+REST_CLEARANCE = 1e-4
+"""m: objects are placed this far above resting contact (the parts' bottom is exact to ~1e-6).
+Placed at rest they do not fall and bounce at the start of an episode, so a seeded episode
+does not depend on what the previous one left in PhysX's contact caches."""
+
+
+def _rest_height(spec: ObjectSpec) -> float:
+    if spec.rest_height is None:
+        return float(spec.half_extents[2]) + 0.001
+    return spec.rest_height + REST_CLEARANCE
 
 
 def _set_mass(body, mass: float) -> None:
