@@ -58,11 +58,14 @@ class ContactMonitor:
         arm_table = self_collision = arm_object = False
         link_names = self._link_set
         for contact in self.env.scene.px.get_contacts():
-            if not any(p.separation < TOUCH_SEPARATION for p in contact.points):
-                continue
-            a, b = contact.bodies[0].entity.name, contact.bodies[1].entity.name
+            # Names first: most pairs (objects resting on the table, part by part) involve no
+            # robot link, and the name test is cheaper than reading the contact points.
+            body_a, body_b = contact.bodies
+            a, b = body_a.entity.name, body_b.entity.name
             a_link, b_link = a in link_names, b in link_names
             if not (a_link or b_link):
+                continue
+            if not any(p.separation < TOUCH_SEPARATION for p in contact.points):
                 continue
             if a_link and b_link:
                 self_collision = True

@@ -67,15 +67,20 @@ class RewardWeights:
 
 def closeness(distance: torch.Tensor, far: float = 0.3, near: float = 0.04) -> torch.Tensor:
     """A potential in [0, 1]: 1 at distance 0, a broad slope for far and a sharp one for near."""
-    return 0.5 * (1 - torch.tanh(distance / far)) + 0.5 * (1 - torch.tanh(distance / near))
+    return 1 - 0.5 * (torch.tanh(distance / far) + torch.tanh(distance / near))
 
 
-def combine(terms: dict[str, torch.Tensor], success: torch.Tensor, w: RewardWeights) -> torch.Tensor:
-    """Weighted sum of the terms in ``info`` units: the dense reward."""
-    total = sum(getattr(w, k) * terms[k] for k in STAGE_TERMS)
-    total = total - sum(getattr(w, k) * terms[k] for k in PENALTY_TERMS)
-    total = total + w.success * success.float()
-    return total / w.scale
+def signed_weights(w: RewardWeights) -> torch.Tensor:
+    """[9 + 1] weights of (stage terms, penalty terms, success), signs included, over scale."""
+    values = [getattr(w, k) for k in STAGE_TERMS] + [-getattr(w, k) for k in PENALTY_TERMS] + [w.success]
+    return torch.tensor(values, dtype=torch.float32) / w.scale
+
+
+def combine(terms: dict[str, torch.Tensor], success: torch.Tensor, w: RewardWeights | torch.Tensor) -> torch.Tensor:
+    """Weighted sum of the terms in ``info`` units: the dense reward (one matrix product)."""
+    weights = signed_weights(w) if isinstance(w, RewardWeights) else w
+    columns = [terms[k] for k in STAGE_TERMS + PENALTY_TERMS] + [success.float()]
+    return torch.stack(columns, dim=1) @ weights
 
 
 def success_reward(w: RewardWeights) -> float:

@@ -53,13 +53,34 @@ class ParsedAction:
     """[N] float: 0/1 for the hybrid form, the raw value for the flat form."""
 
 
-def _as_tensor(x, device, name: str) -> torch.Tensor:
+def _as_array(x, name: str):
+    """A numpy array, or a torch tensor if it lives on a GPU.
+
+    Validation runs on numpy for CPU data: on tiny arrays a numpy call costs ~1 us against
+    ~4 us for torch, and this runs every control step.
+    """
     if isinstance(x, torch.Tensor):
-        return x.to(device)
+        return x.detach().numpy() if x.device.type == "cpu" else x.detach()
     try:
-        return torch.as_tensor(np.asarray(x), device=device)
+        return np.asarray(x)
     except (TypeError, ValueError) as err:
         raise ValueError(f"Action part {name!r} is not numeric: {x!r}") from err
+
+
+def _numeric(x, name: str):
+    if isinstance(x, np.ndarray) and not (np.issubdtype(x.dtype, np.number) or x.dtype == np.bool_):
+        raise ValueError(f"Action part {name!r} is not numeric: {x!r}")
+    return x
+
+
+def _finite(x) -> bool:
+    return bool(torch.isfinite(x).all()) if isinstance(x, torch.Tensor) else bool(np.isfinite(x).all())
+
+
+def _tensor(x, device) -> torch.Tensor:
+    if isinstance(x, torch.Tensor):
+        return x.to(device=device, dtype=torch.float32)
+    return torch.as_tensor(x, dtype=torch.float32, device=device)
 
 
 def parse_action(action, dof: int, num_envs: int, device) -> ParsedAction:
@@ -70,46 +91,44 @@ def parse_action(action, dof: int, num_envs: int, device) -> ParsedAction:
             raise ValueError(
                 f"Hybrid action must have exactly the keys {{'{JOINT_KEY}', '{SUCTION_KEY}'}}, got {sorted(keys)}"
             )
-        joint = _as_tensor(action[JOINT_KEY], device, JOINT_KEY).float()
-        suction = _as_tensor(action[SUCTION_KEY], device, SUCTION_KEY)
-        if joint.shape == (dof,) and num_envs == 1:
-            joint = joint[None]
-        if joint.shape != (num_envs, dof):
+        joint = _numeric(_as_array(action[JOINT_KEY], JOINT_KEY), JOINT_KEY)
+        suction = _numeric(_as_array(action[SUCTION_KEY], SUCTION_KEY), SUCTION_KEY)
+        if tuple(joint.shape) == (dof,) and num_envs == 1:
+            joint = joint.reshape(1, dof)
+        if tuple(joint.shape) != (num_envs, dof):
             raise ValueError(
                 f"Action '{JOINT_KEY}' has shape {tuple(joint.shape)}; expected ({num_envs}, {dof})"
                 + (f" or ({dof},)" if num_envs == 1 else "")
             )
-        if suction.dim() == 0 or suction.shape == (num_envs, 1):
+        if suction.ndim == 0 or tuple(suction.shape) == (num_envs, 1):
             suction = suction.reshape(-1)
-        if suction.shape != (num_envs,):
+        if tuple(suction.shape) != (num_envs,):
             raise ValueError(f"Action '{SUCTION_KEY}' has shape {tuple(suction.shape)}; expected ({num_envs},)")
-        suction_f = suction.float()
-        if torch.isnan(suction_f).any() or not torch.all((suction_f == 0) | (suction_f == 1)):
+        if not bool(((suction == 0) | (suction == 1)).all()):
             raise ValueError(f"Action '{SUCTION_KEY}' must be 0 (off) or 1 (on), got {suction.tolist()}")
-        _check_finite(joint, JOINT_KEY)
-        return ParsedAction(joint.clamp(-1, 1), suction_f > 0.5, suction_f)
+        if not _finite(joint):
+            raise ValueError(f"Action '{JOINT_KEY}' contains NaN or inf: {joint.tolist()}")
+        suction_f = _tensor(suction, device)
+        return ParsedAction(_tensor(joint, device).clamp(-1, 1), suction_f > 0.5, suction_f)
     if isinstance(action, (np.ndarray, torch.Tensor, list, tuple)):
-        flat = _as_tensor(action, device, "action").float()
-        if flat.shape == (dof + 1,) and num_envs == 1:
-            flat = flat[None]
-        if flat.shape != (num_envs, dof + 1):
+        flat = _numeric(_as_array(action, "action"), "action")
+        if tuple(flat.shape) == (dof + 1,) and num_envs == 1:
+            flat = flat.reshape(1, dof + 1)
+        if tuple(flat.shape) != (num_envs, dof + 1):
             raise ValueError(
                 f"Flat action has shape {tuple(flat.shape)}; expected ({num_envs}, {dof + 1}) "
                 f"({dof} joint velocities + 1 suction command), or a dict with keys "
                 f"'{JOINT_KEY}' and '{SUCTION_KEY}'"
             )
-        _check_finite(flat, "action")
+        if not _finite(flat):
+            raise ValueError(f"Action 'action' contains NaN or inf: {flat.tolist()}")
+        flat = _tensor(flat, device)
         command = flat[:, -1]
         return ParsedAction(flat[:, :-1].clamp(-1, 1), command > 0, command.clamp(-1, 1))
     raise ValueError(
         f"Unsupported action type {type(action).__name__}; pass a dict with '{JOINT_KEY}' and "
         f"'{SUCTION_KEY}' or a flat array of {dof + 1} values"
     )
-
-
-def _check_finite(x: torch.Tensor, name: str) -> None:
-    if not torch.isfinite(x).all():
-        raise ValueError(f"Action '{name}' contains NaN or inf: {x.tolist()}")
 
 
 def to_flat(action, dof: int, num_envs: int, device) -> torch.Tensor:

@@ -23,7 +23,7 @@ import torch
 from mani_skill.utils.structs.pose import Pose
 
 from ..geometry import quat_conj, quat_mul, quat_rotate, quat_to_matrix
-from ..objects.pool import ObjectPool, take
+from ..objects.pool import ObjectPool
 
 SUCTION_MODES = ("drive", "kinematic")
 HELD_POSITION_ITERATIONS = 60
@@ -60,6 +60,7 @@ class SuctionCup:
         self.grasp_pose = torch.zeros((n, 7), device=dev)
         """Held object's pose in the tip frame (p, wxyz)."""
         self.grasp_pose[:, 3] = 1
+        self._bounding_radius = torch.linalg.norm(pool.half_extents, dim=-1)  # [N, M]
         self._drives: dict[int, tuple] = {}
         self._saved_iterations: dict[int, tuple[int, int]] = {}
 
@@ -98,9 +99,7 @@ class SuctionCup:
         # Cheap pre-test on bounding spheres: most commands come far from every object.
         n, num = candidates.shape
         poses = torch.stack([self.pool.raw_pose_of(candidates[:, a]) for a in range(num)], dim=1)  # [N, A, 7]
-        radius = torch.linalg.norm(
-            torch.stack([take(self.pool.half_extents, candidates[:, a]) for a in range(num)], dim=1), dim=-1
-        )
+        radius = self._bounding_radius.gather(1, candidates)
         centre_gap = torch.linalg.norm(poses[..., :3] - tip[:, None, :3], dim=-1) - radius
         near = want[:, None] & (centre_gap <= self.attach_distance)  # [N, A]
         if not near.any():

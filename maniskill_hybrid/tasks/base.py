@@ -85,9 +85,11 @@ class HybridTaskEnv(BaseEnv):
             raise ValueError(f"Unknown action_space_format {action_space_format!r}; allowed: {ACTION_FORMATS}")
         self.action_space_format = action_space_format
         self.reward_weights = rewards.RewardWeights.from_any(reward_weights)
+        self._signed_weights = rewards.signed_weights(self.reward_weights)
         self.robot_init_qpos_noise = robot_init_qpos_noise
         self.task_cfg: RobotTaskConfig = ROBOT_TASK_CONFIGS[uid]
         super().__init__(*args, robot_uids=uid, **kwargs)
+        self._signed_weights = self._signed_weights.to(self.device)
         self.single_action_space, self.action_space = action_spaces(self.agent.dof, self.num_envs, action_space_format)
 
     # ------------------------------------------------------------------------------------------
@@ -275,17 +277,19 @@ class HybridTaskEnv(BaseEnv):
     # Evaluation: success, failure and every reward term
     # ------------------------------------------------------------------------------------------
     def evaluate(self) -> dict[str, Any]:
+        n = self.num_envs
         tip = self.agent.tip_raw_pose()
-        axis = quat_to_matrix(tip[:, 3:])[:, :, 2]
         target = self.pool.chosen[:, 0]
         obj = self.pool.raw_pose_of(target)
         obj_vel = self.pool.velocity_of(target)
-        obj_rot = quat_to_matrix(obj[:, 3:])
+        rotations = quat_to_matrix(torch.cat([tip[:, 3:], obj[:, 3:]]))  # one call for both
+        axis, obj_rot = rotations[:n, :, 2], rotations[n:]
         points = self.pool.surface_of(target, obj, rotation=obj_rot)
         gaps = points - tip[:, None, :3]
-        nearest = torch.linalg.norm(gaps, dim=-1).argmin(dim=1)
-        tip_to_surface = gaps[torch.arange(len(tip), device=self.device), nearest]
-        tip_to_object_dist = torch.linalg.norm(tip_to_surface, dim=-1)
+        gap_norms = torch.linalg.norm(gaps, dim=-1)
+        nearest = gap_norms.argmin(dim=1, keepdim=True)
+        tip_to_surface = gaps.gather(1, nearest[..., None].expand(-1, 1, 3))[:, 0]
+        tip_to_object_dist = gap_norms.gather(1, nearest)[:, 0]
         is_grasped = self.suction.held == target
         object_to_goal = self.goal_pos - obj[:, :3]
         object_to_goal_dist = torch.linalg.norm(object_to_goal, dim=-1)
@@ -296,11 +300,10 @@ class HybridTaskEnv(BaseEnv):
         joint_limit = ((qpos < self._q_low) | (qpos > self._q_high)).any(dim=1)
         object_out = ((obj[:, :3] < self._ws_low) | (obj[:, :3] > self._ws_high)).any(dim=1)
         tip_out = ((tip[:, :3] < self._ws_low) | (tip[:, :3] > self._ws_high)).any(dim=1)
-        fail_flags = [contacts.arm_table, contacts.self_collision, joint_limit, object_out]
-        fail = torch.stack(fail_flags).any(dim=0)
-        fail_reason = torch.zeros(len(tip), dtype=torch.long, device=self.device)
-        for code in range(len(fail_flags), 0, -1):
-            fail_reason = torch.where(fail_flags[code - 1], code, fail_reason)
+        fail_flags = torch.stack([contacts.arm_table, contacts.self_collision, joint_limit, object_out], dim=1)
+        fail = fail_flags.any(dim=1)
+        # The first failure in FAIL_REASONS order (argmax returns the first maximum).
+        fail_reason = torch.where(fail, fail_flags.int().argmax(dim=1) + 1, 0)
 
         state = dict(
             tip=tip, axis=axis, obj=obj, obj_vel=obj_vel, is_grasped=is_grasped,
@@ -312,11 +315,9 @@ class HybridTaskEnv(BaseEnv):
         # Transport counts once contact has been established (held now, or held and let go):
         # Put's release at the goal must not throw away the progress that led there.
         contact_made = is_grasped | (self.suction.released & (self.suction.held < 0))
-        phi = torch.stack([
-            rewards.closeness(tip_to_object_dist),
-            contact_made.float() * (0.5 + 0.5 * rewards.closeness(object_to_goal_dist)) if self.uses_transport
-            else torch.zeros_like(tip_to_object_dist),
-        ], dim=1)
+        phi = rewards.closeness(torch.stack([tip_to_object_dist, object_to_goal_dist], dim=1))
+        transport_phi = contact_made.float() * (0.5 + 0.5 * phi[:, 1]) if self.uses_transport else torch.zeros_like(phi[:, 1])
+        phi = torch.stack([phi[:, 0], transport_phi], dim=1)
         self._next_potential = torch.where(fail[:, None], torch.zeros_like(phi), phi)
         potential_gain = self._next_potential - self._prev_potential
         goal_dir = object_to_goal / object_to_goal_dist.clamp(min=1e-6)[:, None]
@@ -389,7 +390,7 @@ class HybridTaskEnv(BaseEnv):
     # ------------------------------------------------------------------------------------------
     def compute_dense_reward(self, obs: Any, action: torch.Tensor, info: dict):
         terms = {k: info[f"reward_{k}"] for k in rewards.STAGE_TERMS + rewards.PENALTY_TERMS}
-        return rewards.combine(terms, info["success"], self.reward_weights)
+        return rewards.combine(terms, info["success"], self._signed_weights)
 
     def compute_normalized_dense_reward(self, obs: Any, action: torch.Tensor, info: dict):
         return self.compute_dense_reward(obs, action, info) / rewards.success_reward(self.reward_weights)
