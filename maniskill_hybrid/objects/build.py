@@ -665,6 +665,7 @@ def check_cooking(paths: list[Path]) -> dict[str, int]:
 
 def build(args: Args) -> dict:
     out = args.out
+    out.mkdir(parents=True, exist_ok=True)
     manifest_path = out / "manifest.json"
     recipes = [r for r in RECIPES if not args.only or r.category in args.only]
     unknown = set(args.only) - {r.category for r in RECIPES}

@@ -3,9 +3,10 @@
 Rebuilding a SAPIEN scene costs 0.4-0.8 s, so the task never reconfigures per episode.
 Instead the pool builds ``pool_size`` objects per parallel env at load time; each reset
 chooses ``num_active`` of them (the first is the target), and the task places those on the
-table while the rest are parked on the floor far from the robot. Under GPU simulation every
-parallel env holds its own draw of objects: pool slot ``k`` is one merged :class:`Actor`
-whose per-env bodies may be different objects.
+table while the rest are parked on the floor far from the robot, every object at the height
+where its convex parts rest (``rest_height``), so nothing falls or bounces at the start of an
+episode. Under GPU simulation every parallel env holds its own draw of objects: pool slot
+``k`` is one merged :class:`Actor` whose per-env bodies may be different objects.
 """
 
 from __future__ import annotations
