@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import json
+import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -147,7 +148,13 @@ def _mesh(spec: ObjectSpec) -> trimesh.Trimesh:
 @functools.cache
 def _surface_sample(spec: ObjectSpec, count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     mesh = spec.mesh()
-    points, face_idx = trimesh.sample.sample_surface_even(mesh, count, seed=seed)
+    log = logging.getLogger("trimesh")
+    level = log.level
+    log.setLevel(logging.ERROR)  # it warns when it returns fewer points: they are topped up below
+    try:
+        points, face_idx = trimesh.sample.sample_surface_even(mesh, count, seed=seed)
+    finally:
+        log.setLevel(level)
     if len(points) < count:  # even sampling may return fewer; top up uniformly
         extra, extra_idx = trimesh.sample.sample_surface(mesh, count - len(points), seed=seed + 1)
         points = np.concatenate([points, extra])

@@ -54,12 +54,18 @@ def test_editable_install_finds_the_library(source_tree, tmp_path):
         PIP + ["install", "--no-deps", "--no-build-isolation", "--prefix", str(prefix), "-e", str(source_tree)], check=True
     )
     site = sysconfig.get_path("purelib", vars={"base": str(prefix), "platbase": str(prefix)})
+    # -S: this venv's own .pth files (the repository's editable install, `make setup`) stay
+    # unread; its packages are on the path, after the new install, whose .pth alone is run
+    # (both installs' finder modules have the same name: the new one must come first).
     probe = (
-        "import site, sys; site.addsitedir(sys.argv[1]);"
+        "import site, sys; sys.path[:0] = [sys.argv[1]]; sys.path.append(sys.argv[2]); site.addsitedir(sys.argv[1]);"
         "from maniskill_hybrid.objects import catalog;"
         "print(catalog.ASSET_ROOT); print(len(catalog.load_catalog('train')), len(catalog.load_catalog('unseen')))"
     )
-    result = subprocess.run([sys.executable, "-c", probe, site], cwd=tmp_path, capture_output=True, text=True, check=True)
+    result = subprocess.run(
+        [sys.executable, "-S", "-c", probe, site, sysconfig.get_path("purelib")],
+        cwd=tmp_path, capture_output=True, text=True, check=True,
+    )
     root, counts = result.stdout.split("\n")[:2]
     assert Path(root) == source_tree / "maniskill_hybrid" / "assets" / "objects"
     objects = json.loads(MANIFEST.read_text())["objects"]
