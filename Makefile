@@ -12,6 +12,9 @@ SYSTEM_STAMP := $(VENV)/.system
 .PHONY: demo test lint setup system bench clean
 
 setup: $(STAMP) $(SYSTEM_STAMP)
+	@# Cheap check that the editable install is still there (a stray pip call can remove it).
+	@$(BIN)/python -c "import maniskill_hybrid, hybrid_agents" 2>/dev/null || \
+		$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps -e . $(QUIET_PIP)
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)

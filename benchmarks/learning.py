@@ -66,13 +66,15 @@ def run_ours(args: Args, seed: int) -> dict:
         torch_threads=1,
     ))  # fmt: skip
     wall = time.time() - start
-    curve = {}
+    curve, eval_s = {}, 0.0
     with open(run_dir / "metrics.csv") as f:
         for row in csv.DictReader(f):
             if row["name"] in ("eval/success_rate", "eval/return"):
                 curve.setdefault(int(row["step"]), {})[row["name"].split("/")[1]] = float(row["value"])
+            elif row["name"] == "time/eval_seconds":
+                eval_s += float(row["value"])
     points = [(step, v.get("success_rate", math.nan), v.get("return", math.nan)) for step, v in sorted(curve.items())]
-    return {"algorithm": "hybrid_td3", "seed": seed, "wall_s": wall, "curve": points}
+    return {"algorithm": "hybrid_td3", "seed": seed, "wall_s": wall, "eval_s": eval_s, "curve": points}
 
 
 # -- Stable-Baselines3 TD3 on the flat Box form ----------------------------------------------------
@@ -113,12 +115,15 @@ def run_sb3(args: Args, seed: int) -> dict:
     env, eval_env = _flat_env(args.env_id, args.robot), _flat_env(args.env_id, args.robot)
     dim = env.action_space.shape[0]
     points: list[tuple[int, float, float]] = []
+    eval_time = [0.0]
 
     class Evaluate(BaseCallback):
         def _on_step(self) -> bool:
             if self.num_timesteps % args.eval_interval == 0:
+                started = time.time()
                 success, ret = _evaluate_sb3(self.model, eval_env, args.eval_episodes, 10_000)
                 points.append((self.num_timesteps, success, ret))
+                eval_time[0] += time.time() - started
             return True
 
     model = TD3(
@@ -132,7 +137,7 @@ def run_sb3(args: Args, seed: int) -> dict:
     wall = time.time() - start
     env.close()
     eval_env.close()
-    return {"algorithm": "sb3_td3", "seed": seed, "wall_s": wall, "curve": points}
+    return {"algorithm": "sb3_td3", "seed": seed, "wall_s": wall, "eval_s": eval_time[0], "curve": points}
 
 
 def _job(payload: tuple[str, Args, int]) -> dict:
@@ -156,6 +161,7 @@ def summarize(args: Args, results: list[dict]) -> dict:
             "first_step_reaching_target": first,
             "wall_s": {r["seed"]: r["wall_s"] for r in runs},
             "env_steps_per_wall_s": float(np.mean([args.total_env_steps / r["wall_s"] for r in runs])),
+            "training_env_steps_per_s": float(np.mean([args.total_env_steps / (r["wall_s"] - r["eval_s"]) for r in runs])),
             "final_success": {r["seed"]: (r["curve"][-1][1] if r["curve"] else None) for r in runs},
         }
     return summary
@@ -215,7 +221,8 @@ def main(args: Args) -> None:
     for a in algos:
         print(f"{a}: first step with success >= {args.target}: {summary[a]['first_step_reaching_target']}; "
               f"wall s: { {k: round(v) for k, v in summary[a]['wall_s'].items()} }; "
-              f"env steps per wall s: {summary[a]['env_steps_per_wall_s']:.1f}")
+              f"env steps per wall s: {summary[a]['env_steps_per_wall_s']:.1f} "
+              f"(evaluation excluded: {summary[a]['training_env_steps_per_s']:.1f})")
     print(f"written to {args.out}")
 
 

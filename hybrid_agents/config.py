@@ -44,7 +44,8 @@ class TrainConfig:
     sim_backend: SimBackend = "auto"
     """ManiSkill simulation backend; auto picks physx_cuda when the device is a GPU."""
     vectorization: Vectorization = "auto"
-    """Gymnasium vector env kind: auto (sync for one env, async processes for more), sync or async."""
+    """Vector env kind: auto (one ManiSkill env on physx_cpu: ManiSkill's own torch wrapper; other
+    envs: sync for one env, async processes for more), sync or async (gymnasium's)."""
     run_dir: str | None = None
     """Run folder; default {runs_root}/{env}__{algorithm}__{seed}__{time}. An existing run folder is resumed from its last checkpoint."""
     runs_root: str = "runs"

@@ -354,7 +354,11 @@ def make_vector_env(
     maniskill = is_maniskill_env(env_id)
     if sim_backend == "auto":
         sim_backend = "physx_cuda" if maniskill and device.type == "cuda" else "physx_cpu"
-    if maniskill and sim_backend == "physx_cuda":
+    # One CPU env needs no gymnasium vector env: ManiSkill's own wrapper keeps everything in
+    # torch, skipping the numpy round trip of CPUGymWrapper and gymnasium's per-key info
+    # batching (~1 ms a step, a tenth of a training step here).
+    single_cpu = sim_backend == "physx_cpu" and num_envs == 1 and vectorization == "auto"
+    if maniskill and (sim_backend == "physx_cuda" or single_cpu):
         from mani_skill.vector.wrappers.gymnasium import ManiSkillVectorEnv
 
         kwargs = {"obs_mode": "state", **env_kwargs}
@@ -362,7 +366,9 @@ def make_vector_env(
             kwargs["max_episode_steps"] = max_episode_steps
         if render_mode is not None:
             kwargs["render_mode"] = render_mode
-        env = gym.make(env_id, num_envs=num_envs, sim_backend="physx_cuda", **kwargs)
+        if not torch.cuda.is_available():
+            kwargs.setdefault("render_backend", "cpu")
+        env = gym.make(env_id, num_envs=num_envs, sim_backend=sim_backend, **kwargs)
         if max_episode_steps is not None and hasattr(env.unwrapped, "max_episode_steps"):
             env.unwrapped.max_episode_steps = max_episode_steps
         if video_dir is not None:

@@ -168,6 +168,7 @@ def train(config: TrainConfig) -> dict[str, Any]:
             )
 
     def evaluate() -> dict[str, float]:
+        started = time.perf_counter()
         result = evaluate_policy(
             algorithm,
             normalizer,
@@ -178,12 +179,14 @@ def train(config: TrainConfig) -> dict[str, Any]:
             config.bias_tail_tolerance,
         )
         metrics = result.to_metrics()
-        logger.log(counters["env_steps"], metrics)
         score = result.success_rate if result.success_rate is not None else result.mean_return
         if score > counters["best_score"]:
             counters["best_score"] = float(score)
             save(checkpoint_dir / BEST_CHECKPOINT)
         plots.plot_run(run_dir)
+        # Evaluation time, so that training throughput can be told apart from it.
+        metrics["time/eval_seconds"] = time.perf_counter() - started
+        logger.log(counters["env_steps"], metrics)
         return metrics
 
     # -- the loop

@@ -14,6 +14,7 @@ import torch
 from mani_skill.envs.sapien_env import BaseEnv
 from mani_skill.sensors.camera import CameraConfig
 from mani_skill.utils import sapien_utils
+from mani_skill.utils.building import actors
 from mani_skill.utils.scene_builder.table import TableSceneBuilder
 from mani_skill.utils.structs.pose import Pose
 from mani_skill.utils.structs.types import GPUMemoryConfig, SimConfig
@@ -146,6 +147,18 @@ class HybridTaskEnv(BaseEnv):
     def _build_goal_site(self):
         """A visual-only goal marker, or None. Tasks override."""
         return None
+
+    def _build_goal_sphere(self, radius: float):
+        """A translucent green sphere marking a goal point (visual only)."""
+        return actors.build_sphere(
+            self.scene, radius=radius, color=[0.1, 0.9, 0.2, 0.6], name="goal_site",
+            body_type="kinematic", add_collision=False, initial_pose=sapien.Pose(p=[0, 0, 0.3]),
+        )
+
+    @staticmethod
+    def _held_at_goal(state: dict[str, torch.Tensor], threshold: float) -> torch.Tensor:
+        """Pick's and Move's success: the target is held, its centre within ``threshold``."""
+        return state["is_grasped"] & (state["object_to_goal_dist"] < threshold)
 
     def _marker_position(self, goal: torch.Tensor) -> torch.Tensor:
         """Where the goal marker is drawn for a goal position (the goal itself by default)."""

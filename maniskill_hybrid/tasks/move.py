@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-import sapien
 import torch
-from mani_skill.utils.building import actors
 from mani_skill.utils.registration import register_env
 
 from .base import HybridTaskEnv
@@ -33,13 +31,10 @@ class HybridMoveEnv(HybridTaskEnv):
     goal_threshold = 0.03
 
     def _build_goal_site(self):
-        return actors.build_sphere(
-            self.scene, radius=self.goal_threshold, color=[0.1, 0.9, 0.2, 0.6], name="goal_site",
-            body_type="kinematic", add_collision=False, initial_pose=sapien.Pose(p=[0, 0, 0.3]),
-        )
+        return self._build_goal_sphere(self.goal_threshold)
 
     def _sample_goal(self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray) -> np.ndarray:
         return self._sample_table_goal(rng, target_xy, target_half)
 
     def _success(self, state: dict[str, torch.Tensor]) -> torch.Tensor:
-        return state["is_grasped"] & (state["object_to_goal_dist"] < self.goal_threshold)
+        return self._held_at_goal(state, self.goal_threshold)

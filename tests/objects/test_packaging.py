@@ -51,7 +51,9 @@ def test_wheel_contains_the_library(source_tree, tmp_path):
 def test_editable_install_finds_the_library(source_tree, tmp_path):
     prefix = tmp_path / "prefix"
     subprocess.run(
-        PIP + ["install", "--no-deps", "--no-build-isolation", "--prefix", str(prefix), "-e", str(source_tree)], check=True
+        # --ignore-installed: without it pip uninstalls the venv's own install of this project first.
+        PIP + ["install", "--no-deps", "--no-build-isolation", "--ignore-installed", "--prefix", str(prefix), "-e", str(source_tree)],
+        check=True,
     )
     site = sysconfig.get_path("purelib", vars={"base": str(prefix), "platbase": str(prefix)})
     # -S: this venv's own .pth files (the repository's editable install, `make setup`) stay
