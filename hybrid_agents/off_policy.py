@@ -183,10 +183,10 @@ def train(config: TrainConfig) -> dict[str, Any]:
         if score > counters["best_score"]:
             counters["best_score"] = float(score)
             save(checkpoint_dir / BEST_CHECKPOINT)
-        plots.plot_run(run_dir)
         # Evaluation time, so that training throughput can be told apart from it.
         metrics["time/eval_seconds"] = time.perf_counter() - started
         logger.log(counters["env_steps"], metrics)
+        plots.plot_run(run_dir)  # after logging: the plots read this evaluation from the CSV
         return metrics
 
     # -- the loop
