@@ -6,7 +6,7 @@
 Every (algorithm, seed) run trains for the same env-step budget and is evaluated every
 ``--eval-interval`` steps over ``--eval-episodes`` deterministic episodes (100: the paper's
 protocol). Hybrid TD3 runs through ``hybrid_agents`` on the hybrid Dict action space; SB3's TD3
-(stock ``MlpPolicy``, the same network width, batch, buffer, warm-up, discount and
+(stock ``MlpPolicy``, the same learning rate, network width, batch, buffer, warm-up, discount and
 exploration noise) runs on the flat ``Box`` form of the same env (suction as one element,
 ``action_space_format="box"``), as any Box-only library must. Runs go in parallel processes
 (``--jobs``, one torch thread each). Prints, per algorithm: success at equal env steps
@@ -38,6 +38,8 @@ class Args:
     eval_interval: int = 10_000
     eval_episodes: int = 100
     learning_starts: int = 5_000
+    learning_rate: float = 1e-3
+    """Adam learning rate of actor and critics, the same for both libraries (SB3's TD3 default)."""
     target: float = 0.9
     """Success rate whose first crossing is reported."""
     sb3: bool = True
@@ -53,6 +55,7 @@ class Args:
 def run_ours(args: Args, seed: int) -> dict:
     import torch
 
+    from hybrid_agents.algorithms import AlgorithmConfig
     from hybrid_agents.config import TrainConfig
     from hybrid_agents.off_policy import train
 
@@ -63,7 +66,7 @@ def run_ours(args: Args, seed: int) -> dict:
         env_id=args.env_id, robot=args.robot, object_split="train", total_env_steps=args.total_env_steps,
         seed=seed, run_dir=str(run_dir), learning_starts=args.learning_starts, eval_interval=args.eval_interval,
         eval_episodes=args.eval_episodes, checkpoint_interval=args.total_env_steps, progress_bar=False,
-        torch_threads=1,
+        torch_threads=1, algo=AlgorithmConfig(actor_lr=args.learning_rate, critic_lr=args.learning_rate),
     ))  # fmt: skip
     wall = time.time() - start
     curve, eval_s = {}, 0.0
@@ -127,7 +130,7 @@ def run_sb3(args: Args, seed: int) -> dict:
             return True
 
     model = TD3(
-        "MlpPolicy", env, learning_rate=3e-4, buffer_size=1_000_000, learning_starts=args.learning_starts,
+        "MlpPolicy", env, learning_rate=args.learning_rate, buffer_size=1_000_000, learning_starts=args.learning_starts,
         batch_size=256, gamma=0.99, train_freq=1, gradient_steps=1,
         action_noise=NormalActionNoise(np.zeros(dim), 0.1 * np.ones(dim)),
         policy_kwargs=dict(net_arch=[256, 256]), seed=seed, device="cpu", verbose=0,

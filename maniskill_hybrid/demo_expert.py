@@ -56,7 +56,9 @@ def evaluate_expert(task: str, args: Args, run_dir: Path) -> dict:
         run_episode(video_env, ScriptedExpert(video_env), seed=0)
         video_env.flush_video(name=task)
         video_env.close()
-    fails = [FAIL_REASONS[r["fail_reason"]] for r in results if not r["success"] and r["fail_reason"]]
+    # An episode that neither succeeded nor failed ran out of time: count it too.
+    fails = [FAIL_REASONS[r["fail_reason"]] if r["fail_reason"] else "time_limit"
+             for r in results if not r["success"]]
     return {
         "task": task,
         "robot": args.robot,

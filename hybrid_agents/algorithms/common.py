@@ -19,9 +19,10 @@ class AlgorithmConfig:
     """Discount factor."""
     tau: float = 0.005
     """Polyak factor of the target networks (target <- (1 - tau) target + tau online)."""
-    actor_lr: float = 3e-4
-    """Adam learning rate of the actor."""
-    critic_lr: float = 3e-4
+    actor_lr: float = 1e-3
+    """Adam learning rate of the actor (TD3 paper: 1e-3; on HybridReach it reached 90% success
+    in fewer env steps than 3e-4, see docs/training.md)."""
+    critic_lr: float = 1e-3
     """Adam learning rate of the critics."""
     hidden_sizes: tuple[int, ...] = (256, 256)
     """Hidden layer widths of the actor trunk and of each critic."""
