@@ -21,7 +21,7 @@ class AlgorithmConfig:
     """Polyak factor of the target networks (target <- (1 - tau) target + tau online)."""
     actor_lr: float = 1e-3
     """Adam learning rate of the actor (TD3 paper: 1e-3; on HybridReach it reached 90% success
-    in fewer env steps than 3e-4, see docs/training.md)."""
+    in fewer env steps than 3e-4: README, Benchmarks)."""
     critic_lr: float = 1e-3
     """Adam learning rate of the critics."""
     hidden_sizes: tuple[int, ...] = (256, 256)
