@@ -42,6 +42,8 @@ class Args:
     """Adam learning rate of actor and critics, the same for both libraries (SB3's TD3 default)."""
     normalize_observations: bool = True
     """Hybrid TD3 only: Welford observation normalisation (the paper's; SB3's TD3 has none)."""
+    obs_std_floor: float = 0.0
+    """Hybrid TD3 only: normalise by max(sigma, this) (0: the paper's formula)."""
     target: float = 0.9
     """Success rate whose first crossing is reported."""
     sb3: bool = True
@@ -68,7 +70,7 @@ def run_ours(args: Args, seed: int) -> dict:
         env_id=args.env_id, robot=args.robot, object_split="train", total_env_steps=args.total_env_steps,
         seed=seed, run_dir=str(run_dir), learning_starts=args.learning_starts, eval_interval=args.eval_interval,
         eval_episodes=args.eval_episodes, checkpoint_interval=args.total_env_steps, progress_bar=False,
-        torch_threads=1, normalize_observations=args.normalize_observations, algo=AlgorithmConfig(actor_lr=args.learning_rate, critic_lr=args.learning_rate),
+        torch_threads=1, normalize_observations=args.normalize_observations, obs_std_floor=args.obs_std_floor, algo=AlgorithmConfig(actor_lr=args.learning_rate, critic_lr=args.learning_rate),
     ))  # fmt: skip
     wall = time.time() - start
     curve, eval_s = {}, 0.0

@@ -84,6 +84,11 @@ class TrainConfig:
     """Standardise observations with running Welford statistics (the paper's normaliser)."""
     obs_clip: float | None = 10.0
     """Clip normalised observations to +-this; None disables."""
+    obs_std_floor: float = 0.0
+    """Divide by max(sigma, this) instead of sigma (0: the paper's formula). Features that barely
+    vary (object-to-goal height in Reach, the suction-attached flag) are otherwise amplified to
+    unit scale; on HybridReach-v1 0.1 recovered most of the early sample efficiency that
+    normalisation costs (README, Benchmarks)."""
     bias_tail_tolerance: float = 0.01
     """Estimation bias: pairs of truncated episodes count as exact only when gamma^(steps left) <= this."""
     algo: AlgorithmConfig = field(default_factory=AlgorithmConfig)

@@ -22,9 +22,12 @@ class RunningNormalizer:
         dim: int,
         eps: float = 1e-7,
         clip: float | None = 10.0,
+        std_floor: float = 0.0,
         device: torch.device | str = "cpu",
     ) -> None:
-        self.eps, self.clip = eps, clip
+        if std_floor < 0:
+            raise ValueError(f"std_floor must be >= 0, got {std_floor}")
+        self.eps, self.clip, self.std_floor = eps, clip, float(std_floor)
         self.count = torch.zeros((), dtype=torch.float64, device=device)
         self.mean = torch.zeros(dim, dtype=torch.float64, device=device)
         self.m2 = torch.zeros(dim, dtype=torch.float64, device=device)
@@ -59,10 +62,13 @@ class RunningNormalizer:
 
         A feature that has been constant so far has sigma = 0, so a later change would be
         divided by 1e-7; `clip` bounds the result (10 by default, None to disable).
+        `std_floor` > 0 divides by max(sigma, floor) + eps instead, so that a feature which barely
+        varies is not blown up to unit scale (0, the paper's formula, by default).
         """
         if self.count.item() == 0:
             return x
-        out = ((x.to(torch.float64) - self.mean) / (self.std + self.eps)).to(x.dtype)
+        std = self.std.clamp(min=self.std_floor) if self.std_floor > 0 else self.std
+        out = ((x.to(torch.float64) - self.mean) / (std + self.eps)).to(x.dtype)
         return out.clamp(-self.clip, self.clip) if self.clip is not None else out
 
     def state_dict(self) -> dict[str, torch.Tensor | float | None]:
@@ -72,6 +78,7 @@ class RunningNormalizer:
             "m2": self.m2.clone(),
             "eps": self.eps,
             "clip": self.clip,
+            "std_floor": self.std_floor,
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -84,3 +91,4 @@ class RunningNormalizer:
         self.mean = state["mean"].to(device, torch.float64)
         self.m2 = state["m2"].to(device, torch.float64)
         self.eps, self.clip = float(state["eps"]), state["clip"]
+        self.std_floor = float(state.get("std_floor", 0.0))  # absent from older checkpoints

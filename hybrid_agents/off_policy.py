@@ -95,7 +95,11 @@ def train(config: TrainConfig) -> dict[str, Any]:
         check_compatible(checkpoint, config.algorithm, spaces)
 
     # -- build the agent, then restore it when resuming
-    threads = config.torch_threads if config.torch_threads is not None else (1 if device.type == "cpu" else None)
+    threads = (
+        config.torch_threads
+        if config.torch_threads is not None
+        else (1 if device.type == "cpu" else None)
+    )
     if threads is not None:
         torch.set_num_threads(threads)
     torch.manual_seed(config.seed)
@@ -104,7 +108,9 @@ def train(config: TrainConfig) -> dict[str, Any]:
     algorithm = algorithm_cls(envs.obs_dim, envs.spec, config.algo, device, config.seed)
     if config.torch_compile:
         algorithm.compile()
-    normalizer = RunningNormalizer(envs.obs_dim, clip=config.obs_clip, device=device)
+    normalizer = RunningNormalizer(
+        envs.obs_dim, clip=config.obs_clip, std_floor=config.obs_std_floor, device=device
+    )
     buffer = ReplayBuffer(config.buffer_size, envs.obs_dim, envs.spec.continuous_dim, device)
     counters = {"env_steps": 0, "episodes": 0, "updates": 0, "best_score": -math.inf}
     min_buffer = config.batch_size

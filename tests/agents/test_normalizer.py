@@ -62,12 +62,36 @@ def test_clip_and_identity_before_any_data() -> None:
     assert normalizer.normalize(torch.tensor([[1.0]])).item() == pytest.approx(10.0)
 
 
+def test_std_floor_bounds_the_amplification_of_barely_varying_features() -> None:
+    x = torch.tensor([[0.0, 0.0], [2.0, 0.002]], dtype=torch.float64)  # sigma = (1, 0.001)
+    probe = torch.tensor([[3.0, 0.011]], dtype=torch.float64)
+    plain, floored = RunningNormalizer(2, clip=None), RunningNormalizer(2, clip=None, std_floor=0.1)
+    plain.update(x)
+    floored.update(x)
+    eps = 1e-7
+    np.testing.assert_allclose(
+        plain.normalize(probe).numpy(), [[2 / (1 + eps), 0.01 / (0.001 + eps)]], rtol=1e-9
+    )
+    # the floor leaves the wide feature alone and divides the narrow one by 0.1, not 0.001
+    np.testing.assert_allclose(
+        floored.normalize(probe).numpy(), [[2 / (1 + eps), 0.01 / (0.1 + eps)]], rtol=1e-9
+    )
+    with pytest.raises(ValueError, match="std_floor"):
+        RunningNormalizer(2, std_floor=-1.0)
+
+
 def test_state_dict_round_trip() -> None:
-    a = RunningNormalizer(3)
+    a = RunningNormalizer(3, std_floor=0.5)
     a.update(torch.randn(64, 3))
     b = RunningNormalizer(3)
     b.load_state_dict(a.state_dict())
     x = torch.randn(5, 3)
-    assert torch.equal(a.normalize(x), b.normalize(x))
+    assert torch.equal(a.normalize(x), b.normalize(x)) and b.std_floor == 0.5
+    older = {
+        k: v for k, v in a.state_dict().items() if k != "std_floor"
+    }  # a checkpoint from before the floor
+    c = RunningNormalizer(3)
+    c.load_state_dict(older)
+    assert c.std_floor == 0.0
     with pytest.raises(ValueError, match="dimension"):
         RunningNormalizer(4).load_state_dict(a.state_dict())
