@@ -42,8 +42,8 @@ class Args:
     """Adam learning rate of actor and critics, the same for both libraries (SB3's TD3 default)."""
     normalize_observations: bool = True
     """Hybrid TD3 only: Welford observation normalisation (the paper's; SB3's TD3 has none)."""
-    obs_std_floor: float = 0.0
-    """Hybrid TD3 only: normalise by max(sigma, this) (0: the paper's formula)."""
+    obs_std_floor: float = 0.1
+    """Hybrid TD3 only: normalise by max(sigma, this) (the trainer's default; 0: the paper's formula)."""
     target: float = 0.9
     """Success rate whose first crossing is reported."""
     sb3: bool = True

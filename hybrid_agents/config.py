@@ -84,11 +84,11 @@ class TrainConfig:
     """Standardise observations with running Welford statistics (the paper's normaliser)."""
     obs_clip: float | None = 10.0
     """Clip normalised observations to +-this; None disables."""
-    obs_std_floor: float = 0.0
-    """Divide by max(sigma, this) instead of sigma (0: the paper's formula). Features that barely
-    vary (object-to-goal height in Reach, the suction-attached flag) are otherwise amplified to
-    unit scale; on HybridReach-v1 0.1 recovered most of the early sample efficiency that
-    normalisation costs (README, Benchmarks)."""
+    obs_std_floor: float = 0.1
+    """Normalise by max(sigma, this) + eps (0: the paper's formula). Features that barely vary
+    (object-to-goal height in Reach, the suction-attached flag) are otherwise blown up to unit
+    scale; on HybridReach-v1 (4 seeds) 0.1 lifted the mean success at 20k env steps from 0.75 to
+    0.90 (README, Benchmarks)."""
     bias_tail_tolerance: float = 0.01
     """Estimation bias: pairs of truncated episodes count as exact only when gamma^(steps left) <= this."""
     algo: AlgorithmConfig = field(default_factory=AlgorithmConfig)
