@@ -28,6 +28,9 @@ from pathlib import Path
 import numpy as np
 import tyro
 
+from hybrid_agents.algorithms import AlgorithmConfig
+from hybrid_agents.config import TrainConfig
+
 
 @dataclass
 class Args:
@@ -38,11 +41,12 @@ class Args:
     eval_interval: int = 10_000
     eval_episodes: int = 100
     learning_starts: int = 5_000
-    learning_rate: float = 1e-3
-    """Adam learning rate of actor and critics, the same for both libraries (SB3's TD3 default)."""
+    learning_rate: float = AlgorithmConfig.critic_lr
+    """Adam learning rate of actor and critics, the same for both libraries (ours: 1e-3, also
+    SB3's TD3 default)."""
     normalize_observations: bool = True
     """Hybrid TD3 only: Welford observation normalisation (the paper's; SB3's TD3 has none)."""
-    obs_std_floor: float = 0.1
+    obs_std_floor: float = TrainConfig.obs_std_floor
     """Hybrid TD3 only: normalise by max(sigma, this) (the trainer's default; 0: the paper's formula)."""
     target: float = 0.9
     """Success rate whose first crossing is reported."""
@@ -59,8 +63,6 @@ class Args:
 def run_ours(args: Args, seed: int) -> dict:
     import torch
 
-    from hybrid_agents.algorithms import AlgorithmConfig
-    from hybrid_agents.config import TrainConfig
     from hybrid_agents.off_policy import train
 
     torch.set_num_threads(1)

@@ -67,7 +67,7 @@ class RunningNormalizer:
         """
         if self.count.item() == 0:
             return x
-        std = self.std.clamp(min=self.std_floor) if self.std_floor > 0 else self.std
+        std = self.std.clamp(min=self.std_floor)  # a floor of 0 changes nothing: sigma >= 0
         out = ((x.to(torch.float64) - self.mean) / (std + self.eps)).to(x.dtype)
         return out.clamp(-self.clip, self.clip) if self.clip is not None else out
 

@@ -87,9 +87,8 @@ def test_state_dict_round_trip() -> None:
     b.load_state_dict(a.state_dict())
     x = torch.randn(5, 3)
     assert torch.equal(a.normalize(x), b.normalize(x)) and b.std_floor == 0.5
-    older = {
-        k: v for k, v in a.state_dict().items() if k != "std_floor"
-    }  # a checkpoint from before the floor
+    # a checkpoint from before the floor existed
+    older = {k: v for k, v in a.state_dict().items() if k != "std_floor"}
     c = RunningNormalizer(3)
     c.load_state_dict(older)
     assert c.std_floor == 0.0
