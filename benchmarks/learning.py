@@ -29,7 +29,7 @@ import numpy as np
 import tyro
 
 from hybrid_agents.algorithms import AlgorithmConfig
-from hybrid_agents.config import TrainConfig
+from hybrid_agents.config import MatmulPrecision, TrainConfig
 
 
 @dataclass
@@ -48,6 +48,9 @@ class Args:
     """Hybrid TD3 only: Welford observation normalisation (the paper's; SB3's TD3 has none)."""
     obs_std_floor: float = TrainConfig.obs_std_floor
     """Hybrid TD3 only: normalise by max(sigma, this) (the trainer's default; 0: the paper's formula)."""
+    matmul_precision: MatmulPrecision = TrainConfig.matmul_precision
+    """Hybrid TD3 only: float32 matmul precision (the trainer's default; "highest": full float32;
+    SB3 runs with torch's default, "highest")."""
     target: float = 0.9
     """Success rate whose first crossing is reported."""
     sb3: bool = True
@@ -72,7 +75,7 @@ def run_ours(args: Args, seed: int) -> dict:
         env_id=args.env_id, robot=args.robot, object_split="train", total_env_steps=args.total_env_steps,
         seed=seed, run_dir=str(run_dir), learning_starts=args.learning_starts, eval_interval=args.eval_interval,
         eval_episodes=args.eval_episodes, checkpoint_interval=args.total_env_steps, progress_bar=False,
-        torch_threads=1, normalize_observations=args.normalize_observations, obs_std_floor=args.obs_std_floor, algo=AlgorithmConfig(actor_lr=args.learning_rate, critic_lr=args.learning_rate),
+        torch_threads=1, normalize_observations=args.normalize_observations, obs_std_floor=args.obs_std_floor, matmul_precision=args.matmul_precision, algo=AlgorithmConfig(actor_lr=args.learning_rate, critic_lr=args.learning_rate),
     ))  # fmt: skip
     wall = time.time() - start
     curve, eval_s = {}, 0.0
@@ -206,7 +209,10 @@ def plot(args: Args, results: list[dict], path: Path) -> None:
 
 def main(args: Args) -> None:
     args.out.mkdir(parents=True, exist_ok=True)
-    jobs = [("ours", args, s) for s in args.seeds if args.ours] + [("sb3", args, s) for s in args.seeds if args.sb3]
+    # Interleaved (ours s1, sb3 s1, ours s2, ...): with two jobs the two libraries run side by
+    # side on the same busy machine, so their wall speeds are comparable.
+    kinds = [kind for kind, wanted in (("ours", args.ours), ("sb3", args.sb3)) if wanted]
+    jobs = [(kind, args, s) for s in args.seeds for kind in kinds]
     start = time.time()
     with mp.get_context("spawn").Pool(min(args.jobs, len(jobs))) as pool:
         results = pool.map(_job, jobs, chunksize=1)

@@ -6,6 +6,11 @@ Same sizes for both (batch 256, 256x256 networks, 75 observation dims, 6 joints 
 sees the suction as one more Box element), one process, interleaved rounds so that a busy
 machine slows both alike; prints the best round of each. SB3 is timed with its own
 ``TD3.train`` on a replay buffer filled with random transitions.
+
+Hybrid TD3 runs at the trainer's default float32 matmul precision ("medium": bfloat16
+products where the CPU has AMX / AVX512-BF16) and at "highest"; SB3 at torch's default
+("highest", what a stock SB3 run gets) and, to show what the setting alone is worth, at
+"medium" too.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ import numpy as np
 import torch
 import tyro
 
+from hybrid_agents.config import matmul_precision
 from hybrid_agents.throughput import ThroughputConfig, measure
 
 
@@ -60,9 +66,24 @@ def sb3_td3_rate(updates: int) -> float:
 
 def main(args: Args) -> None:
     torch.set_num_threads(args.threads)
+
+    def ours(precision: str):
+        return lambda: measure(
+            ThroughputConfig(updates=args.updates, threads=args.threads, matmul_precision=precision)
+        )
+
+    def sb3(precision: str):
+        def timer() -> float:
+            with matmul_precision(precision):
+                return sb3_td3_rate(args.updates)
+
+        return timer
+
     timers = {
-        "hybrid_td3": lambda: measure(ThroughputConfig(updates=args.updates, threads=args.threads)),
-        "sb3_td3": lambda: sb3_td3_rate(args.updates),
+        "hybrid_td3 (medium)": ours("medium"),
+        "hybrid_td3 (highest)": ours("highest"),
+        "sb3_td3 (highest)": sb3("highest"),
+        "sb3_td3 (medium)": sb3("medium"),
     }
     if args.compile:
         timers["hybrid_td3 (compile)"] = lambda: measure(
@@ -73,7 +94,7 @@ def main(args: Args) -> None:
         for name, timer in timers.items():
             best[name] = max(best[name], timer())
     for name, rate in best.items():
-        print(f"{name:>22}: {rate:7.1f} updates/s (batch 256, 256x256, {args.threads} thread(s))")
+        print(f"{name:>28}: {rate:7.1f} updates/s (batch 256, 256x256, {args.threads} thread(s))")
 
 
 if __name__ == "__main__":

@@ -70,13 +70,9 @@ class ReplayBuffer:
         if self.size == 0:
             raise RuntimeError("cannot sample from an empty replay buffer")
         idx = torch.randint(self.size, (batch_size,), device=self.device, generator=generator)
+        # index_select: the same rows as x[idx], about twice as fast on the CPU.
         return ReplayBufferSamples(
-            self.observations[idx],
-            self.actions_continuous[idx],
-            self.actions_discrete[idx],
-            self.rewards[idx],
-            self.next_observations[idx],
-            self.terminations[idx],
+            *(getattr(self, name).index_select(0, idx) for name in ReplayBufferSamples._fields)
         )
 
     def state_dict(self) -> dict:

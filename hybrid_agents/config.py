@@ -8,13 +8,18 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import torch
 
 from hybrid_agents.algorithms.common import AlgorithmConfig
 from hybrid_agents.envs import SimBackend, Vectorization
+
+
+MatmulPrecision = Literal["highest", "high", "medium"]
 
 
 @dataclass
@@ -78,6 +83,11 @@ class TrainConfig:
     """CPU threads of torch. Default: 1 when training on the CPU (a 256x256 MLP at batch 256 gains
     ~15% from a second thread on an idle 2-core machine and runs up to 25x slower on a busy one),
     torch's own choice on a GPU."""
+    matmul_precision: MatmulPrecision = "medium"
+    """torch.set_float32_matmul_precision for the run: "medium" lets float32 matrix products
+    run in bfloat16 where the hardware has fast units for it (CPUs with AMX or AVX512-BF16:
+    ~3.5x faster products, ~1.35x more updates/s at batch 256; GPUs: TF32), "highest" keeps
+    full float32. On HybridReach-v1 it learned as fast as "highest" (README, Benchmarks)."""
     torch_compile: bool = False
     """torch.compile the networks (helps on GPUs; on a CPU measure first)."""
     normalize_observations: bool = True
@@ -123,3 +133,14 @@ def resolve_device(device: str) -> torch.device:
 def default_run_name(config: TrainConfig) -> str:
     """{env}__{algorithm}__{seed}__{unix time}, CleanRL's convention."""
     return f"{config.env_id}__{config.algorithm}__{config.seed}__{int(time.time())}"
+
+
+@contextmanager
+def matmul_precision(precision: MatmulPrecision) -> Iterator[None]:
+    """Set torch's float32 matmul precision for a block and restore the previous one."""
+    previous = torch.get_float32_matmul_precision()
+    torch.set_float32_matmul_precision(precision)
+    try:
+        yield
+    finally:
+        torch.set_float32_matmul_precision(previous)

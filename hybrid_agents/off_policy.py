@@ -39,7 +39,7 @@ from hybrid_agents.checkpoint import (
     load_checkpoint,
     versions,
 )
-from hybrid_agents.config import TrainConfig, default_run_name, resolve_device
+from hybrid_agents.config import TrainConfig, default_run_name, matmul_precision, resolve_device
 from hybrid_agents.envs import build_env_kwargs, make_vector_env
 from hybrid_agents.evaluation import evaluate_policy
 from hybrid_agents.logger import MetricLogger
@@ -61,6 +61,11 @@ def _normalized(batch: ReplayBufferSamples, normalizer: RunningNormalizer) -> Re
 
 def train(config: TrainConfig) -> dict[str, Any]:
     """Train (or resume) one run; returns a summary with the last evaluation's metrics."""
+    with matmul_precision(config.matmul_precision):
+        return _train(config)
+
+
+def _train(config: TrainConfig) -> dict[str, Any]:
     # -- everything that can fail on bad input fails here, before the run folder is touched
     device = resolve_device(config.device)
     algorithm_cls = get_algorithm(config.algorithm)

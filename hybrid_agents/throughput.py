@@ -15,7 +15,7 @@ from gymnasium import spaces
 
 from hybrid_agents.algorithms import AlgorithmConfig, get_algorithm
 from hybrid_agents.buffer import ReplayBuffer
-from hybrid_agents.config import resolve_device
+from hybrid_agents.config import MatmulPrecision, TrainConfig, matmul_precision, resolve_device
 from hybrid_agents.spaces import HybridActionSpec
 
 
@@ -39,12 +39,19 @@ class ThroughputConfig:
     """torch CPU threads (default: torch's choice)."""
     compile: bool = False
     """torch.compile the networks (the warm-up then includes the compilation)."""
+    matmul_precision: MatmulPrecision = TrainConfig.matmul_precision
+    """float32 matmul precision (the trainer's default; "highest": full float32)."""
     algo: AlgorithmConfig = field(default_factory=AlgorithmConfig)
     """Hyperparameters (hidden sizes matter most)."""
 
 
 def measure(config: ThroughputConfig) -> float:
     """Updates per second."""
+    with matmul_precision(config.matmul_precision):
+        return _measure(config)
+
+
+def _measure(config: ThroughputConfig) -> float:
     if config.threads is not None:
         torch.set_num_threads(config.threads)
     device = resolve_device(config.device)
@@ -84,7 +91,7 @@ def main() -> None:
     rate = measure(config)
     print(
         f"{config.algorithm}: {rate:.1f} updates/s (batch {config.batch_size}, hidden {config.algo.hidden_sizes}, "
-        f"threads {torch.get_num_threads()}, compile {config.compile}, device {resolve_device(config.device)})"
+        f"threads {torch.get_num_threads()}, compile {config.compile}, precision {config.matmul_precision}, device {resolve_device(config.device)})"
     )
 
 
