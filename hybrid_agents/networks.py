@@ -59,6 +59,19 @@ class EnsembleLinear(nn.Module):
         return torch.baddbmm(self.bias, x, self.weight)
 
 
+class EnsembleLayerNorm(nn.Module):
+    """LayerNorm over the features of [E, B, H] with a gain and bias per ensemble member."""
+
+    def __init__(self, ensemble_size: int, features: int, eps: float = 1e-5) -> None:
+        super().__init__()
+        self.eps = eps
+        self.weight = nn.Parameter(torch.ones(ensemble_size, 1, features))
+        self.bias = nn.Parameter(torch.zeros(ensemble_size, 1, features))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.addcmul(self.bias, F.layer_norm(x, x.shape[-1:], eps=self.eps), self.weight)
+
+
 class CriticEnsemble(nn.Module):
     """E critics Q_i(s, a_c, a_d), in one of two layouts.
 
@@ -79,6 +92,7 @@ class CriticEnsemble(nn.Module):
         num_critics: int = 2,
         mode_mask: torch.Tensor | None = None,
         mode_heads: bool = False,
+        layer_norm: bool = False,
     ) -> None:
         super().__init__()
         if mode_heads and mode_mask is not None:
@@ -92,6 +106,9 @@ class CriticEnsemble(nn.Module):
             EnsembleLinear(num_critics, n_in, n_out)
             for n_in, n_out in zip(sizes[:-1], sizes[1:], strict=True)
         )
+        self.norms = nn.ModuleList(
+            EnsembleLayerNorm(num_critics, width) for width in hidden_sizes if layer_norm
+        )
         self.register_buffer(
             "mode_mask",
             mode_mask if mode_mask is not None else torch.ones(num_modes, continuous_dim),
@@ -103,6 +120,8 @@ class CriticEnsemble(nn.Module):
         for i, layer in enumerate(self.layers):
             x = layer(x)
             if i < len(self.layers) - 1:
+                if self.norms:
+                    x = self.norms[i](x)
                 x = F.relu(x)
         return x
 

@@ -6,7 +6,10 @@ paper's one-sample-at-a-time recursion up to rounding. Statistics are float64 so
 millions of updates do not drift.
 
 The replay buffer stores raw observations and normalises them when sampled, so every
-update sees one consistent set of statistics.
+update sees one consistent set of statistics. The shift and scale are derived once per change
+of the statistics (the loop normalises three batches per env step: the acting observation and
+the sampled s and s'), in the dtype of the input, and without reading the count back from the
+device (no GPU sync per call).
 """
 
 from __future__ import annotations
@@ -31,6 +34,8 @@ class RunningNormalizer:
         self.count = torch.zeros((), dtype=torch.float64, device=device)
         self.mean = torch.zeros(dim, dtype=torch.float64, device=device)
         self.m2 = torch.zeros(dim, dtype=torch.float64, device=device)
+        self._affine: dict[torch.dtype, tuple[torch.Tensor, torch.Tensor]] = {}
+        self._seen_data = False
 
     @property
     def var(self) -> torch.Tensor:
@@ -55,6 +60,15 @@ class RunningNormalizer:
         self.mean += delta * (n_b / total)
         self.m2 += m2_b + delta**2 * (n_a * n_b / total)
         self.count = total
+        self._affine.clear()
+        self._seen_data = True
+
+    def _shift_scale(self, dtype: torch.dtype) -> tuple[torch.Tensor, torch.Tensor]:
+        """(mu, 1 / (max(sigma, floor) + eps)) in `dtype`, cached until the next update."""
+        if dtype not in self._affine:
+            std = self.std.clamp(min=self.std_floor)  # a floor of 0 changes nothing: sigma >= 0
+            self._affine[dtype] = (self.mean.to(dtype), (1.0 / (std + self.eps)).to(dtype))
+        return self._affine[dtype]
 
     @torch.no_grad()
     def normalize(self, x: torch.Tensor) -> torch.Tensor:
@@ -65,10 +79,10 @@ class RunningNormalizer:
         `std_floor` > 0 divides by max(sigma, floor) + eps instead, so that a feature which barely
         varies is not blown up to unit scale (0, the paper's formula, by default).
         """
-        if self.count.item() == 0:
+        if not self._seen_data:
             return x
-        std = self.std.clamp(min=self.std_floor)  # a floor of 0 changes nothing: sigma >= 0
-        out = ((x.to(torch.float64) - self.mean) / (std + self.eps)).to(x.dtype)
+        shift, scale = self._shift_scale(x.dtype)
+        out = (x - shift) * scale
         return out.clamp(-self.clip, self.clip) if self.clip is not None else out
 
     def state_dict(self) -> dict[str, torch.Tensor | float | None]:
@@ -90,5 +104,7 @@ class RunningNormalizer:
         self.count = state["count"].to(device, torch.float64)
         self.mean = state["mean"].to(device, torch.float64)
         self.m2 = state["m2"].to(device, torch.float64)
+        self._affine.clear()
+        self._seen_data = bool(self.count.item() > 0)
         self.eps, self.clip = float(state["eps"]), state["clip"]
         self.std_floor = float(state.get("std_floor", 0.0))  # absent from older checkpoints

@@ -38,6 +38,8 @@ class AlgorithmConfig:
     """Epsilon floor of the exploration over modes: a_d ~ (1 - eps) pi_d + eps uniform."""
     mask_inactive_parameters: bool = True
     """Per-mode blocks only: the critic sees only the parameters of the mode taken."""
+    critic_layer_norm: bool = False
+    """LayerNorm before every hidden ReLU of the critics."""
     critic_mode_heads: bool = True
     """Shared parameter block: critics map (s, a_c) to K outputs Q(s, a_c, k), so summing over
     modes costs one pass (False: the mode as a one-hot input, K passes)."""

@@ -66,7 +66,14 @@ class HybridTD3:
             heads = self.config.critic_mode_heads and mask is None
             self.actor = HybridActor(obs_dim, k, c, hidden).to(self.device)
             self.critic = CriticEnsemble(
-                obs_dim, k, c, hidden, self.num_critics, mask, mode_heads=heads
+                obs_dim,
+                k,
+                c,
+                hidden,
+                self.num_critics,
+                mask,
+                mode_heads=heads,
+                layer_norm=self.config.critic_layer_norm,
             ).to(self.device)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)

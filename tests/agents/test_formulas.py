@@ -78,6 +78,13 @@ def np_critic(
             + layer.bias[member, 0].detach().double().numpy()
         )
         if i < len(layers) - 1:
+            if len(critic.norms):
+                norm = critic.norms[i]
+                h = (h - h.mean(1, keepdims=True)) / np.sqrt(h.var(1, keepdims=True) + norm.eps)
+                h = (
+                    h * norm.weight[member, 0].detach().double().numpy()
+                    + norm.bias[member, 0].detach().double().numpy()
+                )
             h = np.maximum(h, 0.0)
     return h[:, mode] if critic.mode_heads else h[:, 0]
 
@@ -302,3 +309,36 @@ def test_exploration_samples_modes_and_adds_noise() -> None:
     noise = (a_c - mu)[mu.abs() < 0.5]
     assert 0.15 < noise.std().item() < 0.25 and a_c.abs().max() <= 1.0
     torch.testing.assert_close(greedy_d, algo.actor(obs)[0].argmax(-1))
+
+
+@pytest.mark.parametrize("space_name", list(SPACES))
+def test_layer_norm_critics_follow_the_formulas(space_name: str) -> None:
+    """With --algo.critic-layer-norm the target and the actor loss are still the paper's."""
+    algo = make_algorithm(HybridTD3, SPACES[space_name], critic_layer_norm=True)
+    assert len(algo.critic.norms) == 2
+    with torch.no_grad():  # gains and biases away from (1, 0), so a skipped affine would show
+        for p in algo.critic.norms.parameters():
+            p.add_(0.3 * torch.randn_like(p))
+    spec, batch = algo.spec, make_batch(algo.spec)
+    mask = spec.mode_mask().astype(np.float64)
+
+    def q_min(critic, s, a_c):
+        return np.stack([
+            np.minimum(np_critic(critic, 0, s, a_c, k, mask), np_critic(critic, 1, s, a_c, k, mask))
+            for k in range(spec.num_modes)
+        ], axis=1)  # fmt: skip
+
+    s2 = batch.next_observations.double().numpy()
+    noise = smoothing_noise(algo, (s2.shape[0], spec.continuous_dim))
+    probs, mu = np_actor(algo.actor_target, s2)
+    target = (probs * q_min(algo.critic_target, s2, np.clip(mu + noise, -1.0, 1.0))).sum(1)
+    expected = batch.rewards.double().numpy() + GAMMA * (
+        1 - batch.terminations.double().numpy()
+    ) * target
+    np.testing.assert_allclose(
+        algo.critic_target_values(batch).numpy(), expected, rtol=1e-5, atol=1e-5
+    )
+    s = batch.observations.double().numpy()
+    probs, mu = np_actor(algo.actor, s)
+    loss, _ = algo.actor_loss(batch.observations)
+    assert loss.item() == pytest.approx(-(probs * q_min(algo.critic, s, mu)).sum(1).mean(), rel=1e-5, abs=1e-6)

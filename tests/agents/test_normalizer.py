@@ -94,3 +94,17 @@ def test_state_dict_round_trip() -> None:
     assert c.std_floor == 0.0
     with pytest.raises(ValueError, match="dimension"):
         RunningNormalizer(4).load_state_dict(a.state_dict())
+
+
+def test_normalize_follows_every_update_and_load() -> None:
+    """The cached shift and scale must never outlive the statistics they came from."""
+    normalizer = RunningNormalizer(1, clip=None)
+    probe = torch.tensor([[3.0]])
+    normalizer.update(torch.tensor([[0.0], [2.0]]))  # mu 1, sigma 1
+    assert normalizer.normalize(probe).item() == pytest.approx(2.0, rel=1e-6)
+    normalizer.update(torch.tensor([[10.0], [12.0]]))  # mu 6, sigma sqrt(26)
+    assert normalizer.normalize(probe).item() == pytest.approx(-3.0 / 26**0.5, rel=1e-6)
+    fresh = RunningNormalizer(1, clip=None)
+    fresh.normalize(probe)  # identity, and nothing cached that load must forget
+    fresh.load_state_dict(normalizer.state_dict())
+    assert fresh.normalize(probe).item() == pytest.approx(-3.0 / 26**0.5, rel=1e-6)
