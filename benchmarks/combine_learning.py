@@ -7,8 +7,9 @@ and one plot, e.g. seeds run in separate invocations or a variant beside the def
 
 Each ``LABEL=CSV:ALGORITHM`` adds that algorithm's seeds from that file to the label's curve;
 a training run's own ``metrics.csv`` works too (its seed read from the ``config.json`` beside it).
-Prints mean success per env step (with the number of seeds behind each mean) and the first
-step each seed reaches ``--target``; writes ``<out>.png`` and ``<out>.csv``.
+Prints mean success per env step with its standard error over seeds (and the number of seeds
+behind each mean) and the first step each seed reaches ``--target``; writes ``<out>.png``
+(means, shaded +-1 standard error) and ``<out>.csv``.
 """
 
 from __future__ import annotations
@@ -75,20 +76,24 @@ def main(args: Args) -> None:
     fig, ax = plt.subplots(figsize=(6.5, 4))
     with open(args.out.with_suffix(".csv"), "w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow(["label", "env_steps", "mean_success", "seeds"])
-        print(f"{'env steps':>10} " + " ".join(f"{label:>28}" for label in curves))
+        writer.writerow(["label", "env_steps", "mean_success", "sem", "seeds"])
+        print(f"{'env steps':>10} " + " ".join(f"{label:>34}" for label in curves))
         table = {label: {} for label in curves}
         for label, seeds in curves.items():
             for s in steps:
                 values = [c[s] for c in seeds.values() if s in c]
                 if values:
-                    table[label][s] = (float(np.mean(values)), len(values))
-                    writer.writerow([label, s, table[label][s][0], len(values)])
+                    sem = float(np.std(values, ddof=1) / np.sqrt(len(values))) if len(values) > 1 else float("nan")
+                    table[label][s] = (float(np.mean(values)), sem, len(values))
+                    writer.writerow([label, s, table[label][s][0], sem, len(values)])
             xs = [s for s in steps if s in table[label]]
-            ax.plot(xs, [table[label][s][0] for s in xs], marker="o", label=f"{label} ({len(seeds)} seeds)")
+            mean = np.array([table[label][s][0] for s in xs])
+            sem = np.nan_to_num(np.array([table[label][s][1] for s in xs]))
+            line = ax.plot(xs, mean, marker="o", label=f"{label} ({len(seeds)} seeds)")[0]
+            ax.fill_between(xs, mean - sem, mean + sem, color=line.get_color(), alpha=0.15)
         for s in steps:
-            cells = [f"{table[lb][s][0]:.2f} (n={table[lb][s][1]})" if s in table[lb] else "" for lb in curves]
-            print(f"{s:>10} " + " ".join(f"{c:>28}" for c in cells))
+            cells = [f"{table[lb][s][0]:.2f} +- {table[lb][s][1]:.2f} (n={table[lb][s][2]})" if s in table[lb] else "" for lb in curves]
+            print(f"{s:>10} " + " ".join(f"{c:>34}" for c in cells))
     for label, seeds in curves.items():
         first = {seed: next((s for s in sorted(c) if c[s] >= args.target), None) for seed, c in sorted(seeds.items())}
         print(f"{label}: first step with success >= {args.target}: {first}")

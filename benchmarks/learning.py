@@ -51,6 +51,8 @@ class Args:
     matmul_precision: MatmulPrecision = TrainConfig.matmul_precision
     """Hybrid TD3 only: float32 matmul precision (the trainer's default; "highest": full float32;
     SB3 runs with torch's default, "highest")."""
+    critic_layer_norm: bool = False
+    """Hybrid TD3 only: LayerNorm in the critics (--algo.critic-layer-norm)."""
     target: float = 0.9
     """Success rate whose first crossing is reported."""
     sb3: bool = True
@@ -75,7 +77,7 @@ def run_ours(args: Args, seed: int) -> dict:
         env_id=args.env_id, robot=args.robot, object_split="train", total_env_steps=args.total_env_steps,
         seed=seed, run_dir=str(run_dir), learning_starts=args.learning_starts, eval_interval=args.eval_interval,
         eval_episodes=args.eval_episodes, checkpoint_interval=args.total_env_steps, progress_bar=False,
-        torch_threads=1, normalize_observations=args.normalize_observations, obs_std_floor=args.obs_std_floor, matmul_precision=args.matmul_precision, algo=AlgorithmConfig(actor_lr=args.learning_rate, critic_lr=args.learning_rate),
+        torch_threads=1, normalize_observations=args.normalize_observations, obs_std_floor=args.obs_std_floor, matmul_precision=args.matmul_precision, algo=AlgorithmConfig(actor_lr=args.learning_rate, critic_lr=args.learning_rate, critic_layer_norm=args.critic_layer_norm),
     ))  # fmt: skip
     wall = time.time() - start
     curve, eval_s = {}, 0.0
