@@ -42,7 +42,9 @@ def main(args: Args) -> None:
     env_kwargs = build_env_kwargs(config.robot, config.object_split, config.env_kwargs)
     env = make_vector_env(config.env_id, 1, env_kwargs, sim_backend=config.sim_backend,
                           max_episode_steps=config.max_episode_steps)  # fmt: skip
-    algorithm = get_algorithm(config.algorithm)(env.obs_dim, env.spec, config.algo, "cpu", args.seed)
+    algorithm = get_algorithm(config.algorithm)(
+        env.obs_dim, env.spec, config.algo, "cpu", args.seed
+    )
     algorithm.load_state_dict(checkpoint["algorithm_state"])
     normalizer = RunningNormalizer(env.obs_dim)
     normalizer.load_state_dict(checkpoint["normalizer"])
@@ -67,7 +69,9 @@ def main(args: Args) -> None:
         algorithm.generator.set_state(noise_state)  # the same smoothing noise for both
         with matmul_precision(precision):
             y = algorithm.critic_target_values(batch)
-            q = algorithm.predict_q(batch.observations, batch.actions_continuous, batch.actions_discrete)
+            q = algorithm.predict_q(
+                batch.observations, batch.actions_continuous, batch.actions_discrete
+            )
         values[precision] = (q, y)
     (q_hi, y_hi), (q_md, y_md) = values["highest"], values["medium"]
     td = (y_hi - q_hi).std().item()

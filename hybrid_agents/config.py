@@ -18,7 +18,6 @@ import torch
 from hybrid_agents.algorithms.common import AlgorithmConfig
 from hybrid_agents.envs import SimBackend, Vectorization
 
-
 MatmulPrecision = Literal["highest", "high", "medium"]
 
 

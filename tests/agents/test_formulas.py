@@ -332,13 +332,15 @@ def test_layer_norm_critics_follow_the_formulas(space_name: str) -> None:
     noise = smoothing_noise(algo, (s2.shape[0], spec.continuous_dim))
     probs, mu = np_actor(algo.actor_target, s2)
     target = (probs * q_min(algo.critic_target, s2, np.clip(mu + noise, -1.0, 1.0))).sum(1)
-    expected = batch.rewards.double().numpy() + GAMMA * (
-        1 - batch.terminations.double().numpy()
-    ) * target
+    expected = (
+        batch.rewards.double().numpy() + GAMMA * (1 - batch.terminations.double().numpy()) * target
+    )
     np.testing.assert_allclose(
         algo.critic_target_values(batch).numpy(), expected, rtol=1e-5, atol=1e-5
     )
     s = batch.observations.double().numpy()
     probs, mu = np_actor(algo.actor, s)
     loss, _ = algo.actor_loss(batch.observations)
-    assert loss.item() == pytest.approx(-(probs * q_min(algo.critic, s, mu)).sum(1).mean(), rel=1e-5, abs=1e-6)
+    assert loss.item() == pytest.approx(
+        -(probs * q_min(algo.critic, s, mu)).sum(1).mean(), rel=1e-5, abs=1e-6
+    )
