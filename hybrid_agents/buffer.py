@@ -70,7 +70,7 @@ class ReplayBuffer:
         if self.size == 0:
             raise RuntimeError("cannot sample from an empty replay buffer")
         idx = torch.randint(self.size, (batch_size,), device=self.device, generator=generator)
-        # index_select: the same rows as x[idx], about twice as fast on the CPU.
+        # index_select: the same rows as x[idx]; 13 vs 30 us for 256 of 75 floats in a one-off CPU timing.
         return ReplayBufferSamples(
             *(getattr(self, name).index_select(0, idx) for name in ReplayBufferSamples._fields)
         )

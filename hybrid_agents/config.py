@@ -85,7 +85,7 @@ class TrainConfig:
     matmul_precision: MatmulPrecision = "medium"
     """torch.set_float32_matmul_precision for the run: "medium" lets float32 matrix products
     run in bfloat16 where the hardware has fast units for it (CPUs with AMX or AVX512-BF16:
-    ~3.5x faster products, ~1.35x more updates/s at batch 256; GPUs: TF32), "highest" keeps
+    ~1.4x more updates/s at batch 256, benchmarks/update_throughput.py; GPUs: TF32), "highest" keeps
     full float32. On HybridReach-v1 it learned as fast as "highest" (README, Benchmarks)."""
     torch_compile: bool = False
     """torch.compile the networks (helps on GPUs; on a CPU measure first)."""

@@ -125,21 +125,24 @@ def smoothing_noise(algo: HybridTD3, shape: tuple[int, int]) -> np.ndarray:
     )
 
 
-@pytest.mark.parametrize("mode_heads", [True, False], ids=["mode_heads", "one_hot"])
-@pytest.mark.parametrize("space_name", list(SPACES))
-def test_weighted_clipped_target(space_name: str, mode_heads: bool) -> None:
-    algo = make_algorithm(HybridTD3, SPACES[space_name], critic_mode_heads=mode_heads)
-    assert algo.critic.mode_heads == (mode_heads and algo.spec.shared_parameters)
-    spec, batch = algo.spec, make_batch(algo.spec)
-    s2 = batch.next_observations.double().numpy()
-    noise = smoothing_noise(algo, (s2.shape[0], spec.continuous_dim))
-    probs, mu = np_actor(algo.actor_target, s2)
-    a_c = np.clip(mu + noise, -1.0, 1.0)
-    mask = spec.mode_mask().astype(np.float64)
-    q_min = np.stack([
-        np.minimum(np_critic(algo.critic_target, 0, s2, a_c, k, mask), np_critic(algo.critic_target, 1, s2, a_c, k, mask))
-        for k in range(spec.num_modes)
+def np_q_min(
+    algo: HybridTD3, critic: torch.nn.Module, s: np.ndarray, a_c: np.ndarray
+) -> np.ndarray:
+    """min_i Q_i(s, a_c, k) for every mode k: [B, K]."""
+    mask = algo.spec.mode_mask().astype(np.float64)
+    return np.stack([
+        np.minimum(np_critic(critic, 0, s, a_c, k, mask), np_critic(critic, 1, s, a_c, k, mask))
+        for k in range(algo.spec.num_modes)
     ], axis=1)  # fmt: skip
+
+
+def assert_weighted_clipped_target(algo: HybridTD3) -> None:
+    """y = r + gamma (1 - term) sum_k pi_d'(k|s') min_i Q_i'(s', clip(mu'(s') + noise), k)."""
+    batch = make_batch(algo.spec)
+    s2 = batch.next_observations.double().numpy()
+    noise = smoothing_noise(algo, (s2.shape[0], algo.spec.continuous_dim))
+    probs, mu = np_actor(algo.actor_target, s2)
+    q_min = np_q_min(algo, algo.critic_target, s2, np.clip(mu + noise, -1.0, 1.0))
     expected = batch.rewards.double().numpy() + GAMMA * (
         1 - batch.terminations.double().numpy()
     ) * (probs * q_min).sum(1)
@@ -148,26 +151,28 @@ def test_weighted_clipped_target(space_name: str, mode_heads: bool) -> None:
     )
 
 
+def assert_actor_loss(algo: HybridTD3) -> None:
+    """L = -mean_s sum_k pi_d(k|s) min_i Q_i(s, mu(s), k)."""
+    obs = make_batch(algo.spec).observations
+    s = obs.double().numpy()
+    probs, mu = np_actor(algo.actor, s)
+    expected = -(probs * np_q_min(algo, algo.critic, s, mu)).sum(1).mean()
+    loss, _ = algo.actor_loss(obs)
+    assert loss.item() == pytest.approx(expected, rel=1e-5, abs=1e-6)
+
+
+@pytest.mark.parametrize("mode_heads", [True, False], ids=["mode_heads", "one_hot"])
+@pytest.mark.parametrize("space_name", list(SPACES))
+def test_weighted_clipped_target(space_name: str, mode_heads: bool) -> None:
+    algo = make_algorithm(HybridTD3, SPACES[space_name], critic_mode_heads=mode_heads)
+    assert algo.critic.mode_heads == (mode_heads and algo.spec.shared_parameters)
+    assert_weighted_clipped_target(algo)
+
+
 @pytest.mark.parametrize("mode_heads", [True, False], ids=["mode_heads", "one_hot"])
 @pytest.mark.parametrize("space_name", list(SPACES))
 def test_actor_loss(space_name: str, mode_heads: bool) -> None:
-    algo = make_algorithm(HybridTD3, SPACES[space_name], critic_mode_heads=mode_heads)
-    spec, obs = algo.spec, make_batch(algo.spec).observations
-    s = obs.double().numpy()
-    probs, mu = np_actor(algo.actor, s)
-    mask = spec.mode_mask().astype(np.float64)
-    q_min = np.stack(
-        [
-            np.minimum(
-                np_critic(algo.critic, 0, s, mu, k, mask), np_critic(algo.critic, 1, s, mu, k, mask)
-            )
-            for k in range(spec.num_modes)
-        ],
-        axis=1,
-    )
-    expected = -(probs * q_min).sum(1).mean()
-    loss, _ = algo.actor_loss(obs)
-    assert loss.item() == pytest.approx(expected, rel=1e-5, abs=1e-6)
+    assert_actor_loss(make_algorithm(HybridTD3, SPACES[space_name], critic_mode_heads=mode_heads))
 
 
 def test_critic_loss_is_the_sum_of_both_critics_mse() -> None:
@@ -319,28 +324,5 @@ def test_layer_norm_critics_follow_the_formulas(space_name: str) -> None:
     with torch.no_grad():  # gains and biases away from (1, 0), so a skipped affine would show
         for p in algo.critic.norms.parameters():
             p.add_(0.3 * torch.randn_like(p))
-    spec, batch = algo.spec, make_batch(algo.spec)
-    mask = spec.mode_mask().astype(np.float64)
-
-    def q_min(critic, s, a_c):
-        return np.stack([
-            np.minimum(np_critic(critic, 0, s, a_c, k, mask), np_critic(critic, 1, s, a_c, k, mask))
-            for k in range(spec.num_modes)
-        ], axis=1)  # fmt: skip
-
-    s2 = batch.next_observations.double().numpy()
-    noise = smoothing_noise(algo, (s2.shape[0], spec.continuous_dim))
-    probs, mu = np_actor(algo.actor_target, s2)
-    target = (probs * q_min(algo.critic_target, s2, np.clip(mu + noise, -1.0, 1.0))).sum(1)
-    expected = (
-        batch.rewards.double().numpy() + GAMMA * (1 - batch.terminations.double().numpy()) * target
-    )
-    np.testing.assert_allclose(
-        algo.critic_target_values(batch).numpy(), expected, rtol=1e-5, atol=1e-5
-    )
-    s = batch.observations.double().numpy()
-    probs, mu = np_actor(algo.actor, s)
-    loss, _ = algo.actor_loss(batch.observations)
-    assert loss.item() == pytest.approx(
-        -(probs * q_min(algo.critic, s, mu)).sum(1).mean(), rel=1e-5, abs=1e-6
-    )
+    assert_weighted_clipped_target(algo)
+    assert_actor_loss(algo)
