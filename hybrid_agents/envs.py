@@ -16,7 +16,7 @@ import difflib
 import functools
 import inspect
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, NamedTuple
 
@@ -207,6 +207,12 @@ class EpisodeStats:
     length: int
     success: bool | None  # None when the env reports no "success"
     terminated: bool
+    stages: dict[str, bool] = field(default_factory=dict)
+    """Which of the env's ``info["stage_*"]`` flags were true at some step (the funnel)."""
+    reward_terms: dict[str, float] = field(default_factory=dict)
+    """The episode's sum of every ``info["reward_*"]`` term (unweighted, in info units)."""
+    category: str | None = None
+    """The target object's category, where the env reports ``info["target_category"]``."""
 
 
 class VectorStep(NamedTuple):
@@ -243,6 +249,9 @@ class HybridVectorEnv:
         self._lengths = np.zeros(self.num_envs, dtype=np.int64)
         self._success = np.zeros(self.num_envs, dtype=bool)
         self._has_success = False
+        self._stages: dict[str, np.ndarray] = {}
+        self._terms: dict[str, np.ndarray] = {}
+        self._category_names = _category_names(env, backend)
 
     def _tensor(self, x: Any, dtype: torch.dtype = torch.float32) -> torch.Tensor:
         return torch.as_tensor(np.asarray(x) if not torch.is_tensor(x) else x).to(
@@ -255,7 +264,46 @@ class HybridVectorEnv:
     def reset(self, seed: int | None = None) -> torch.Tensor:
         obs, _ = self.env.reset(seed=seed)
         self._returns[:], self._lengths[:], self._success[:] = 0.0, 0, False
+        self._stages, self._terms = {}, {}
         return self._obs(obs)
+
+    def _track_episode_info(self, infos: dict, done: np.ndarray) -> np.ndarray | None:
+        """Fold this step's stage flags and reward terms into the running episodes; returns
+        the target category id per env (None when the env reports none)."""
+        for key in infos:
+            if key.startswith("stage_") or key.startswith("reward_"):
+                values = self._per_env(infos, key, done)
+                if values is None:
+                    continue
+                if key.startswith("stage_"):
+                    acc = self._stages.setdefault(key[6:], np.zeros(self.num_envs, dtype=bool))
+                    acc |= values.astype(bool)
+                else:
+                    acc = self._terms.setdefault(key[7:], np.zeros(self.num_envs))
+                    acc += values.astype(np.float64)
+        if self._category_names is None or "target_category" not in infos:
+            return None
+        return self._per_env(infos, "target_category", done)
+
+    def _per_env(self, infos: dict, key: str, done: np.ndarray) -> np.ndarray | None:
+        """Per-env values of an info key at this step, from final_info where an episode ended."""
+        if self.backend == "maniskill":
+            values = torch.as_tensor(infos[key]).reshape(self.num_envs).clone()
+            final = infos.get("final_info", {})
+            if done.any() and key in final:
+                mask = torch.as_tensor(done, device=values.device)
+                values[mask] = torch.as_tensor(final[key]).reshape(self.num_envs)[mask]
+            return values.cpu().numpy()
+        current, final = _masked(infos, key), _masked(infos.get("final_info", {}), key)
+        if current is None and final is None:
+            return None
+        out = np.zeros(self.num_envs)
+        for part, rows in ((current, ~done), (final, done)):
+            if part is not None:
+                values, mask = part
+                valid = rows & (np.asarray(mask, dtype=bool) if mask is not None else True)
+                out = np.where(valid, np.asarray(values, dtype=np.float64).reshape(self.num_envs), out)
+        return out
 
     def step(self, a_d: torch.Tensor, a_c: torch.Tensor) -> VectorStep:
         action = self.spec.to_env(a_d, a_c, as_numpy=self.backend == "gymnasium")
@@ -272,6 +320,7 @@ class HybridVectorEnv:
 
         self._returns += reward_t.double().cpu().numpy()
         self._lengths += 1
+        category = self._track_episode_info(infos, done)
         if success is not None:
             self._has_success = True
             self._success |= success
@@ -285,9 +334,14 @@ class HybridVectorEnv:
                     int(self._lengths[i]),
                     bool(self._success[i]) if self._has_success else None,
                     bool(term_np[i]),
+                    {k: bool(v[i]) for k, v in self._stages.items()},
+                    {k: float(v[i]) for k, v in self._terms.items()},
+                    self._category_names[int(category[i])] if category is not None else None,
                 )
             )
             self._returns[i], self._lengths[i], self._success[i] = 0.0, 0, False
+            for acc in (*self._stages.values(), *self._terms.values()):
+                acc[i] = 0
         return VectorStep(obs_t, next_obs, reward_t, term, trunc, episodes)
 
     def _final_obs(self, infos: dict, done: np.ndarray) -> torch.Tensor:
@@ -335,6 +389,17 @@ class HybridVectorEnv:
 
     def close(self) -> None:
         self.env.close()
+
+
+def _category_names(env: Any, backend: str) -> list[str] | None:
+    """The env's list that ``info["target_category"]`` indexes, or None."""
+    if backend == "maniskill":
+        names = getattr(env.unwrapped, "category_names", None)
+        return list(names) if names is not None else None
+    # Asked first: a missing attribute would shut an async worker down.
+    if not all(env.call("has_wrapper_attr", "category_names")):
+        return None
+    return list(env.get_attr("category_names")[0])
 
 
 def make_vector_env(

@@ -179,6 +179,14 @@ def main(argv: list[str] | None = None) -> int:
         f"return {report['mean_return']:.3f} +- {report['std_return']:.3f}, estimation bias {bias['estimation_bias']:.3f} "
         f"({int(bias['bias_pairs'])} pairs; bootstrapped {bias['estimation_bias_bootstrapped']:.3f})"
     )
+    by_category = report.get("success_by_category") or {}
+    if by_category:
+        cells = ", ".join(
+            f"{name} {c['successes']}/{c['episodes']}" for name, c in by_category.items()
+        )
+        print(f"success per target category: {cells}")
+    if report.get("funnel"):
+        print("stage funnel: " + ", ".join(f"{k} {v:.0%}" for k, v in report["funnel"].items()))
     print(f"wrote {report['output']}")
     return 0
 

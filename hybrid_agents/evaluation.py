@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from hybrid_agents import episode_metrics
 from hybrid_agents.algorithms.common import Algorithm
 from hybrid_agents.envs import HybridVectorEnv
 from hybrid_agents.normalizer import RunningNormalizer
@@ -135,10 +136,23 @@ class EvaluationResult:
                 "success_ci_low": self.success_ci95[0],
                 "success_ci_high": self.success_ci95[1],
             }
-        return {prefix + name: float(value) for name, value in metrics.items()}
+        metrics = {prefix + name: float(value) for name, value in metrics.items()}
+        return metrics | episode_metrics.summary_metrics(self.episodes, prefix)
+
+    @property
+    def success_by_category(self) -> dict[str, dict[str, float]]:
+        """Category -> successes, episodes and rate (empty when the env names no categories)."""
+        return {
+            name: {"successes": s, "episodes": n, "success_rate": s / n}
+            for name, (s, n) in episode_metrics.success_by_category(self.episodes).items()
+        }
+
+    @property
+    def funnel(self) -> dict[str, float]:
+        return episode_metrics.funnel(self.episodes)
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        return asdict(self) | {"success_by_category": self.success_by_category, "funnel": self.funnel}
 
 
 @torch.no_grad()
@@ -195,6 +209,9 @@ def evaluate_policy(
                     "length": ep.length,
                     "success": ep.success,
                     "terminated": ep.terminated,
+                    "category": ep.category,
+                    "stages": ep.stages,
+                    "reward_terms": ep.reward_terms,
                 }
             )
             finished[ep.env_index] += 1

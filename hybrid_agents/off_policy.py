@@ -24,7 +24,7 @@ from typing import Any
 
 import torch
 
-from hybrid_agents import plots
+from hybrid_agents import episode_metrics, plots
 from hybrid_agents.algorithms import get_algorithm
 from hybrid_agents.buffer import ReplayBuffer, ReplayBufferSamples
 from hybrid_agents.checkpoint import (
@@ -286,6 +286,7 @@ def _train(config: TrainConfig) -> dict[str, Any]:
                 successes = [e.success for e in pending_episodes if e.success is not None]
                 if successes:
                     metrics["train/success_rate"] = sum(successes) / len(successes)
+                metrics |= episode_metrics.summary_metrics(pending_episodes, "train/")
             metrics |= {name: sum(values) / len(values) for name, values in pending_losses.items()}
             logger.log(counters["env_steps"], metrics)
             pending_episodes, pending_losses = [], {}

@@ -3,7 +3,8 @@
 `learning_curve.png`: evaluation return and success rate (with the Wilson 95% band) over
 env steps, and the training episode return. `estimation_bias.png`: the critics'
 estimation bias over env steps (min of the critics, their mean, and the bootstrapped
-variant; see `hybrid_agents.evaluation`).
+variant; see `hybrid_agents.evaluation`). `stage_funnel.png`: the fraction of evaluation and
+training episodes that reached each stage of the task (`hybrid_agents.episode_metrics`).
 """
 
 from __future__ import annotations
@@ -85,4 +86,30 @@ def plot_run(run_dir: str | Path) -> list[Path]:
         written.append(run_dir / "estimation_bias.png")
         fig.savefig(written[-1], dpi=100)
         plt.close(fig)
+
+    funnel_path = _plot_funnel(series, run_dir / "stage_funnel.png")
+    if funnel_path is not None:
+        written.append(funnel_path)
     return written
+
+
+def _plot_funnel(series: dict, path: Path) -> Path | None:
+    """Stage funnel over env steps: evaluation (left) and training episodes (right)."""
+    panels = [
+        (prefix, [n for n in series if n.startswith(f"{prefix}/funnel/")])
+        for prefix in ("eval", "train")
+    ]
+    if not any(names for _, names in panels):
+        return None
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, (prefix, names) in zip(axes, panels, strict=True):
+        for name in names:
+            ax.plot(*_finite(*series[name]), label=name.rsplit("/", 1)[-1])
+        ax.set(xlabel="env steps", ylabel="fraction of episodes", ylim=(-0.02, 1.02))
+        ax.set_title(f"Stage funnel ({prefix})")
+        if names:
+            ax.legend(loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path

@@ -21,7 +21,10 @@ class ContactFlags:
     """Per-env booleans [N] for one control step."""
 
     arm_table: torch.Tensor
-    """A robot link other than the base touches the table or the floor."""
+    """A robot link other than the base and the suction cup touches the table or the floor."""
+    cup_table: torch.Tensor
+    """The suction cup touches the table or the floor (penalised, not a failure: pressing the
+    cup onto the table beside a flat object is part of picking it)."""
     self_collision: torch.Tensor
     """Two links of the robot touch (parent-child pairs never collide in PhysX)."""
     arm_object: torch.Tensor
@@ -48,14 +51,20 @@ class ContactMonitor:
         self._links, self._obstacles = links, obstacles
         self._gpu_query = None
 
-    def read(self, held: torch.Tensor, target: torch.Tensor) -> ContactFlags:
-        if self.env.gpu_sim_enabled:
-            return self._read_gpu(held, target)
-        return self._read_cpu(int(held[0]), int(target[0]))
+    def read(self, held: torch.Tensor, target: torch.Tensor, stale: torch.Tensor | None = None) -> ContactFlags:
+        """Contact flags of the last control step; envs marked ``stale`` (reset since) read False."""
+        if stale is not None and bool(stale.all()):
+            none = torch.zeros(self.env.num_envs, dtype=torch.bool, device=self.device)
+            return ContactFlags(none, none.clone(), none.clone(), none.clone())
+        flags = self._read_gpu(held, target) if self.env.gpu_sim_enabled else self._read_cpu(int(held[0]), int(target[0]))
+        if stale is not None and bool(stale.any()):
+            fresh = ~stale.to(self.device)
+            flags = ContactFlags(*(flag & fresh for flag in (flags.arm_table, flags.cup_table, flags.self_collision, flags.arm_object)))
+        return flags
 
     # -- CPU ------------------------------------------------------------------------------------
     def _read_cpu(self, held: int, target: int) -> ContactFlags:
-        arm_table = self_collision = arm_object = False
+        arm_table = cup_table = self_collision = arm_object = False
         link_names = self._link_set
         for contact in self.env.scene.px.get_contacts():
             # Names first: most pairs (objects resting on the table, part by part) involve no
@@ -72,7 +81,9 @@ class ContactMonitor:
                 continue
             link, other = (a, b) if a_link else (b, a)
             if other in self.obstacle_names:
-                if link not in self.base_names:
+                if link in self.cup_names:
+                    cup_table = True
+                elif link not in self.base_names:
                     arm_table = True
                 continue
             k = self.object_index.get(other)
@@ -81,8 +92,8 @@ class ContactMonitor:
             if k == target and link in self.cup_names:
                 continue
             arm_object = True
-        flags = torch.tensor([[arm_table], [self_collision], [arm_object]], device=self.device)
-        return ContactFlags(flags[0], flags[1], flags[2])
+        flags = torch.tensor([[arm_table], [cup_table], [self_collision], [arm_object]], device=self.device)
+        return ContactFlags(flags[0], flags[1], flags[2], flags[3])
 
     # -- GPU ------------------------------------------------------------------------------------
     def _build_gpu_query(self) -> None:
@@ -119,15 +130,19 @@ class ContactMonitor:
         impulse = self._gpu_query.cuda_impulses.torch().clone().view(len(self._gpu_kinds), n, 3)
         touching = torch.linalg.norm(impulse, dim=-1) > GPU_IMPULSE_THRESHOLD  # [pairs, N]
         arm_table = torch.zeros(n, dtype=torch.bool, device=self.device)
+        cup_table = torch.zeros_like(arm_table)
         self_collision = torch.zeros_like(arm_table)
         arm_object = torch.zeros_like(arm_table)
         for row, (kind, li, other) in enumerate(self._gpu_kinds):
             hit = touching[row]
             if kind == "table":
-                arm_table |= hit
+                if self.link_names[li] in self.cup_names:
+                    cup_table |= hit
+                else:
+                    arm_table |= hit
             elif kind == "self":
                 self_collision |= hit
             else:
                 allowed = (held == other) | ((target == other) & (self.link_names[li] in self.cup_names))
                 arm_object |= hit & ~allowed
-        return ContactFlags(arm_table, self_collision, arm_object)
+        return ContactFlags(arm_table, cup_table, self_collision, arm_object)

@@ -1,12 +1,17 @@
 """A pool of objects loaded once and re-dealt at every reset.
 
 Rebuilding a SAPIEN scene costs 0.4-0.8 s, so the task never reconfigures per episode.
-Instead the pool builds ``pool_size`` objects per parallel env at load time; each reset
-chooses ``num_active`` of them (the first is the target), and the task places those on the
-table while the rest are parked on the floor far from the robot, every object at the height
-where its convex parts rest (``rest_height``), so nothing falls or bounces at the start of an
-episode. Under GPU simulation every parallel env holds its own draw of objects: pool slot
-``k`` is one merged :class:`Actor` whose per-env bodies may be different objects.
+Instead the pool builds ``pool_size`` objects per parallel env at load time (by default every
+object of the split); each reset chooses ``num_active`` of them, the target first, its
+category drawn uniformly from the categories in the pool, and the task places those on the
+table while the rest are parked far from the robot, every object at the height where its
+convex parts rest (``rest_height``), so nothing falls or bounces at the start of an episode.
+
+On physx_cpu the parked objects are made kinematic: resting on the floor they would add
+hundreds of contact pairs that every step has to read (a whole-split pool: 263 pairs, 0.6x the
+steps/s), while kinematic bodies make none with the static floor. Under GPU simulation every
+parallel env holds its own draw of objects: pool slot ``k`` is one merged :class:`Actor` whose
+per-env bodies may be different objects (body types cannot be switched per env there).
 """
 
 from __future__ import annotations
@@ -20,9 +25,16 @@ from mani_skill.utils.structs.pose import Pose
 from ..geometry import quat_from_yaw, quat_to_matrix
 from .catalog import SURFACE_POINTS, ObjectSpec
 
-PARK_ORIGIN = (3.0, 3.0)
+PARK_ORIGIN = (2.0, 2.0)
 """Where unused objects rest, on the floor, far outside every arm's reach."""
-PARK_SPACING = 0.4
+PARK_SPACING = 0.3
+PARK_COLUMNS = 10
+
+
+def park_xy(k: int) -> tuple[float, float]:
+    """The parking spot of pool slot ``k``: a grid of ``PARK_COLUMNS`` columns (objects are at
+    most 0.15 m across, so neighbours never touch)."""
+    return PARK_ORIGIN[0] + PARK_SPACING * (k % PARK_COLUMNS), PARK_ORIGIN[1] + PARK_SPACING * (k // PARK_COLUMNS)
 
 
 def take(per_object: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
@@ -50,17 +62,22 @@ class ObjectPool:
         self.floor_z = floor_z
         self.device = env.device
         self.actors: list[Actor] = []
+        self._park_kinematic = not env.gpu_sim_enabled
 
     # -- load time ----------------------------------------------------------------------------
     def build(self, rng) -> None:
-        """Build the pool. ``rng`` is ManiSkill's batched episode RNG (one generator per env)."""
+        """Build the pool. ``rng`` is ManiSkill's batched episode RNG (one generator per env).
+
+        A pool of the whole split holds every object once, in catalog order; a smaller pool
+        is a category-balanced draw per env (categories as evenly as the size allows).
+        """
         n_env, m = self.env.num_envs, self.pool_size
-        replace = m > len(self.specs)
-        self.spec_index = np.stack(
-            [rng[i].choice(len(self.specs), size=m, replace=replace) for i in range(n_env)]
-        )
-        if not self.env.gpu_sim_enabled and n_env == 1:
-            self.spec_index[:] = self.spec_index[0]
+        if m > len(self.specs):
+            raise ValueError(f"pool_size {m} exceeds the {len(self.specs)} objects of the split")
+        if m == len(self.specs):
+            self.spec_index = np.tile(np.arange(m), (n_env, 1))
+        else:
+            self.spec_index = np.stack([self._balanced_draw(rng[i], m) for i in range(n_env)])
         base_mass = np.zeros((n_env, m))
         for k in range(m):
             parts = []
@@ -80,7 +97,23 @@ class ObjectPool:
                 base_mass[i, k] = mass
                 parts.append(actor)
             self.actors.append(Actor.merge(parts, name=f"pool{k}") if len(parts) > 1 else parts[0])
+            if self._park_kinematic:
+                parts[0]._bodies[0].kinematic = True
         self._init_tensors()
+
+    def _balanced_draw(self, rng: np.random.RandomState, m: int) -> np.ndarray:
+        """``m`` distinct objects: whole rounds over the categories in random order, one object
+        of each category per round, so no category has two more objects than another."""
+        by_category: dict[str, list[int]] = {}
+        for index, spec in enumerate(self.specs):
+            by_category.setdefault(spec.category, []).append(index)
+        queues = {c: list(rng.permutation(v)) for c, v in sorted(by_category.items())}
+        picked: list[int] = []
+        while len(picked) < m:
+            for c in rng.permutation(sorted(c for c, q in queues.items() if q)):
+                if len(picked) < m:
+                    picked.append(int(queues[c].pop()))
+        return np.asarray(picked)
 
     def _init_tensors(self) -> None:
         n_env, m = self.spec_index.shape
@@ -101,28 +134,59 @@ class ObjectPool:
         self.footprint_radius = torch.linalg.norm(self.half_extents[..., :2], dim=-1)
         self.chosen = torch.zeros((n_env, self.num_active), dtype=torch.long, device=self.device)
         self.chosen[:] = torch.arange(self.num_active, device=self.device)
+        self._on_table = torch.zeros((n_env, m), dtype=torch.bool, device=self.device)
+        """Which pool objects were placed on the table at the last deal (the others are parked)."""
+        # Pool slots of each category, per env: the target's category is drawn first.
+        self._slots_by_category = []
+        for i in range(n_env):
+            groups: dict[str, list[int]] = {}
+            for k in range(m):
+                groups.setdefault(self.specs[self.spec_index[i, k]].category, []).append(k)
+            self._slots_by_category.append([np.asarray(v) for _, v in sorted(groups.items())])
         self.mass = torch.zeros((n_env, m), device=self.device)
         self.friction = torch.zeros((n_env, m), device=self.device)
 
     def _park_pose_np(self, k: int, spec: ObjectSpec) -> sapien.Pose:
-        x = PARK_ORIGIN[0] + PARK_SPACING * k
-        return sapien.Pose(p=[x, PARK_ORIGIN[1], self.floor_z + _rest_height(spec)])
+        return sapien.Pose(p=[*park_xy(k), self.floor_z + _rest_height(spec)])
 
     # -- reset time ---------------------------------------------------------------------------
     def deal(self, env_idx: torch.Tensor, rng) -> torch.Tensor:
-        """Choose ``num_active`` distinct pool objects per reset env; the first is the target."""
-        idx = env_idx.cpu().numpy()
-        picks = np.stack([rng[i].choice(self.pool_size, size=self.num_active, replace=False) for i in idx])
-        self.chosen[env_idx] = torch.as_tensor(picks, device=self.device)
+        """Choose ``num_active`` distinct pool objects per reset env; the first is the target.
+
+        The target's category is uniform over the categories in the env's pool, the object
+        uniform within it; distractors are uniform over the rest of the pool.
+        """
+        picks = []
+        for i in env_idx.cpu().numpy():
+            groups = self._slots_by_category[i]
+            target = int(rng[i].choice(groups[rng[i].randint(len(groups))]))
+            others = np.delete(np.arange(self.pool_size), target)
+            picks.append([target, *rng[i].choice(others, size=self.num_active - 1, replace=False)])
+        self.chosen[env_idx] = torch.as_tensor(np.asarray(picks), device=self.device).long()
         return self.chosen[env_idx]
 
+    def categories_of(self, slot: torch.Tensor) -> list[str]:
+        """The category of pool object ``slot[i]`` of every env i."""
+        return [self.specs[self.spec_index[i, int(k)]].category for i, k in enumerate(slot.tolist())]
+
     def place(self, env_idx: torch.Tensor, xy: torch.Tensor, yaw: torch.Tensor) -> None:
-        """Put the chosen objects at ``xy`` [b, A, 2] with ``yaw`` [b, A]; park the others."""
+        """Put the chosen objects at ``xy`` [b, A, 2] with ``yaw`` [b, A]; park the others.
+
+        Only objects that come onto the table or leave it are moved (a whole-split pool has
+        ~80 objects per env; setting every pose costs ~10 ms a reset).
+        """
         b = len(env_idx)
         chosen = self.chosen[env_idx]  # [b, A]
-        for k, actor in enumerate(self.actors):
+        now = torch.zeros((b, self.pool_size), dtype=torch.bool, device=self.device)
+        now.scatter_(1, chosen, True)
+        moved = (now | self._on_table[env_idx]).any(dim=0)
+        self._on_table[env_idx] = now
+        for k in torch.nonzero(moved).flatten().tolist():
+            actor = self.actors[k]
+            if self._park_kinematic:
+                actor._bodies[0].kinematic = not bool(now[0, k])
             rest = self.rest_height[env_idx, k]
-            park = torch.tensor([PARK_ORIGIN[0] + PARK_SPACING * k, PARK_ORIGIN[1]], device=self.device)
+            park = torch.tensor(park_xy(k), device=self.device)
             p = torch.zeros((b, 3), device=self.device)
             p[:, :2] = park
             p[:, 2] = self.floor_z + rest

@@ -33,8 +33,10 @@ FAIL_REASONS = ("none", "arm_table_contact", "self_collision", "joint_limit", "o
 """``info["fail_reason"]`` is an index into this tuple (0 = not failed)."""
 TABLE_HEIGHT = 0.9196429
 """ManiSkill's table top is z = 0; the floor lies this far below."""
+MAX_DISTRACTORS = 6
+"""More objects than the target and six others do not fit the spawn region without overlap."""
 HISTORY = 3
-"""Joint positions j_{t-2:t} and previous actions a_{t-2:t} in the observation."""
+"""Joint positions j_{t-2:t} and the last three actions in the observation."""
 
 
 class HybridTaskEnv(BaseEnv):
@@ -73,12 +75,17 @@ class HybridTaskEnv(BaseEnv):
         self.robot_short_name = next(k for k, v in ROBOTS.items() if v.uid == uid)
         self.object_specs = load_catalog(object_split)
         self.object_split = object_split
-        if not isinstance(num_distractors, int) or num_distractors < 0:
-            raise ValueError(f"num_distractors must be a non-negative int, got {num_distractors!r}")
+        if isinstance(num_distractors, bool) or not isinstance(num_distractors, int) or not 0 <= num_distractors <= MAX_DISTRACTORS:
+            raise ValueError(f"num_distractors must be an int in [0, {MAX_DISTRACTORS}], got {num_distractors!r}")
         self.num_distractors = num_distractors
-        self.pool_size = pool_size if pool_size is not None else max(num_distractors + 1, min(8, len(self.object_specs)))
-        if self.pool_size < num_distractors + 1:
-            raise ValueError(f"pool_size ({self.pool_size}) must be at least num_distractors + 1 ({num_distractors + 1})")
+        if pool_size is not None and (isinstance(pool_size, bool) or not isinstance(pool_size, int)):
+            raise ValueError(f"pool_size must be an int or None (the whole split), got {pool_size!r}")
+        self.pool_size = len(self.object_specs) if pool_size is None else pool_size
+        if not num_distractors + 1 <= self.pool_size <= len(self.object_specs):
+            raise ValueError(
+                f"pool_size ({self.pool_size}) must lie in [num_distractors + 1, objects in the "
+                f"{object_split!r} split] = [{num_distractors + 1}, {len(self.object_specs)}]"
+            )
         if suction_mode is not None and suction_mode not in SUCTION_MODES:
             raise ValueError(f"Unknown suction_mode {suction_mode!r}; allowed: {SUCTION_MODES}")
         self._suction_mode = suction_mode
@@ -144,6 +151,10 @@ class HybridTaskEnv(BaseEnv):
         )
         self._init_task_buffers()
 
+    def target_categories(self) -> list[str]:
+        """The category of this episode's target object, per parallel env."""
+        return self.pool.categories_of(self.pool.chosen[:, 0])
+
     def _build_goal_site(self):
         """A visual-only goal marker, or None. Tasks override."""
         return None
@@ -170,14 +181,20 @@ class HybridTaskEnv(BaseEnv):
         self.initial_up = torch.zeros((n, 3), device=dev)
         self.initial_up[:, 2] = 1
         self.initial_obj_pos = torch.zeros((n, 3), device=dev)
-        self._qpos_history = torch.zeros((n, HISTORY - 1, dof), device=dev)
-        self._action_history = torch.zeros((n, HISTORY - 1, dof + 1), device=dev)
+        # Both histories end with the newest entry, so that an observation is a pure function
+        # of the env's state (``get_obs()`` after ``step()`` returns what ``step`` returned).
+        self._qpos_history = torch.zeros((n, HISTORY, dof), device=dev)
+        self._action_history = torch.zeros((n, HISTORY, dof + 1), device=dev)
         self._current_action = torch.zeros((n, dof + 1), device=dev)
         self._prev_potential = torch.zeros((n, 2), device=dev)
         self._next_potential = torch.zeros((n, 2), device=dev)
         cfg = self.task_cfg
         self._ws_low = torch.tensor(cfg.workspace_low, device=dev)
         self._ws_high = torch.tensor(cfg.workspace_high, device=dev)
+        self.category_names = sorted({spec.category for spec in self.object_specs})
+        """Every category of the split; ``info["target_category"]`` indexes this list."""
+        ids = [[self.category_names.index(self.pool.spec_of(i, k).category) for k in range(self.pool.pool_size)] for i in range(n)]
+        self._target_category_ids = torch.tensor(ids, dtype=torch.long, device=dev)
         limits = self.agent.robot.get_qlimits()[0].to(dev)
         self._q_low = limits[:, 0] + self.joint_limit_margin
         self._q_high = limits[:, 1] - self.joint_limit_margin
@@ -216,7 +233,7 @@ class HybridTaskEnv(BaseEnv):
             target_half_z = half[:, 0, 2]
             self.initial_obj_pos[env_idx] = torch.cat([torch.as_tensor(xy[:, 0]), target_half_z[:, None]], dim=1)
             self.initial_up[env_idx] = torch.tensor([0.0, 0.0, 1.0])
-            self._qpos_history[env_idx] = qpos[:, None, :].expand(b, HISTORY - 1, -1)
+            self._qpos_history[env_idx] = qpos[:, None, :].expand(b, HISTORY, -1)
             self._action_history[env_idx] = 0
             self._current_action[env_idx] = 0
 
@@ -277,11 +294,16 @@ class HybridTaskEnv(BaseEnv):
         self.suction.apply(parsed.suction_on, parsed.suction_command, self.pool.chosen)
         self._current_action = torch.cat([parsed.joint_vel, parsed.suction_command[:, None]], dim=1)
         obs, reward, terminated, truncated, info = super().step(parsed.joint_vel)
-        # Histories move on only after the observation of this step was made from them.
-        self._qpos_history = torch.cat([self._qpos_history[:, 1:], self.agent.robot.get_qpos()[:, None]], dim=1)
-        self._action_history = torch.cat([self._action_history[:, 1:], self._current_action[:, None]], dim=1)
         self._prev_potential = self._next_potential.clone()
         return obs, reward, terminated, truncated, info
+
+    def _step_action(self, action):
+        # After the physics (and, on the GPU, the fetch of its results), before evaluate():
+        # the histories take this step's joint positions and action.
+        action = super()._step_action(action)
+        self._qpos_history = torch.cat([self._qpos_history[:, 1:], self.agent.robot.get_qpos()[:, None]], dim=1)
+        self._action_history = torch.cat([self._action_history[:, 1:], self._current_action[:, None]], dim=1)
+        return action
 
     def _after_simulation_step(self):
         self.suction.after_substep()
@@ -308,7 +330,9 @@ class HybridTaskEnv(BaseEnv):
         object_to_goal_dist = torch.linalg.norm(object_to_goal, dim=-1)
         up = obj_rot[:, :, 2]
 
-        contacts = self.contacts.read(self.suction.held, target)
+        # PhysX's contact list still describes the scene before a reset until the next physics
+        # step: an env that has not stepped since its reset has made no contact yet.
+        contacts = self.contacts.read(self.suction.held, target, stale=self.elapsed_steps == 0)
         qpos = self.agent.robot.get_qpos()
         joint_limit = ((qpos < self._q_low) | (qpos > self._q_high)).any(dim=1)
         object_out = ((obj[:, :3] < self._ws_low) | (obj[:, :3] > self._ws_high)).any(dim=1)
@@ -322,6 +346,7 @@ class HybridTaskEnv(BaseEnv):
             tip=tip, axis=axis, obj=obj, obj_vel=obj_vel, is_grasped=is_grasped,
             tip_to_object_dist=tip_to_object_dist, object_to_goal_dist=object_to_goal_dist, up=up,
         )
+        state["initial_obj_pos"] = self.initial_obj_pos
         success = self._success(state) & ~fail
         terminated = success | fail
 
@@ -340,10 +365,10 @@ class HybridTaskEnv(BaseEnv):
             "approach": potential_gain[:, 0],
             "transport": potential_gain[:, 1],
             "velocity": velocity if self.uses_transport else torch.zeros_like(velocity),
-            "collision": (contacts.arm_table | contacts.self_collision | contacts.arm_object).float(),
+            "collision": (contacts.arm_table | contacts.cup_table | contacts.self_collision | contacts.arm_object).float(),
             "timeout": timeout.float(),
             "inclination": rewards.inclination(axis),
-            "jerk": rewards.jerk(self._current_action[:, :-1], self._action_history[:, -1, :-1]),
+            "jerk": rewards.jerk(self._action_history[:, -1, :-1], self._action_history[:, -2, :-1]),
             "tilt": rewards.tilt(up, self.initial_up),
             "workspace": (tip_out | object_out).float(),
         }
@@ -356,6 +381,7 @@ class HybridTaskEnv(BaseEnv):
             tip_to_object_dist=tip_to_object_dist,
             object_to_goal_dist=object_to_goal_dist,
             arm_table_contact=contacts.arm_table,
+            cup_table_contact=contacts.cup_table,
             self_collision=contacts.self_collision,
             arm_object_contact=contacts.arm_object,
             joint_limit=joint_limit,
@@ -363,19 +389,39 @@ class HybridTaskEnv(BaseEnv):
             tip_out_of_workspace=tip_out,
         )
         info.update({f"reward_{k}": v for k, v in terms.items()})
+        info.update({f"stage_{k}": v for k, v in self._stages(state).items()})
+        info["target_category"] = self._target_category_ids[torch.arange(n, device=self.device), target]
         self._obs_cache = dict(tip=tip, axis=axis, obj=obj, tip_to_surface=tip_to_surface, up=up, target=target)
         return info
 
     def _success(self, state: dict[str, torch.Tensor]) -> torch.Tensor:
         raise NotImplementedError
 
+    stage_approach_distance: ClassVar[float] = 0.02
+    """m: the tip counts as having approached the target within this distance of its surface."""
+    stage_carry_distance: ClassVar[float] = 0.03
+    """m: a held target counts as carried once its centre has moved this far from its start."""
+    stage_goal_distance: ClassVar[float] = 0.05
+    """m: a held target counts as near the goal within this distance of it."""
+
+    def _stages(self, state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """The task's stage flags of this step, in order (``info["stage_*"]``). An episode's
+        funnel is which of them were ever true: it shows where failing episodes stop."""
+        held = state["is_grasped"]
+        moved = torch.linalg.norm(state["obj"][:, :3] - state["initial_obj_pos"], dim=-1)
+        return dict(
+            approached=state["tip_to_object_dist"] < self.stage_approach_distance,
+            attached=held,
+            carried=held & (moved > self.stage_carry_distance),
+            near_goal=held & (state["object_to_goal_dist"] < self.stage_goal_distance),
+        )
+
     # ------------------------------------------------------------------------------------------
     # Observation
     # ------------------------------------------------------------------------------------------
     def _get_obs_agent(self):
-        qpos = self.agent.robot.get_qpos()
         return dict(
-            qpos_history=torch.cat([self._qpos_history, qpos[:, None]], dim=1).flatten(1),
+            qpos_history=self._qpos_history.flatten(1),
             joint_target=self.agent.controller._target_qpos.clone(),
         )
 
@@ -395,7 +441,7 @@ class HybridTaskEnv(BaseEnv):
             suction=torch.stack(
                 [self.suction.attached.float(), self.suction.released.float(), self.suction.command], dim=1
             ),
-            previous_actions=torch.cat([self._action_history, self._current_action[:, None]], dim=1).flatten(1),
+            previous_actions=self._action_history.flatten(1),
         )
 
     # ------------------------------------------------------------------------------------------

@@ -54,6 +54,15 @@ class HybridPutEnv(HybridTaskEnv):
     def _sample_goal(self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray) -> np.ndarray:
         return self._sample_table_goal(rng, target_xy, target_half)
 
+    def _stages(self, state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        # Near the goal: held above the region; then released inside it (resting or not).
+        obj = state["obj"]
+        in_region = torch.linalg.norm(obj[:, :2] - self.goal_pos[:, :2], dim=-1) < self.region_radius
+        stages = super()._stages(state)
+        stages["near_goal"] = state["is_grasped"] & in_region
+        stages["released_in_region"] = self.suction.released & ~self.suction.attached & in_region
+        return stages
+
     def _success(self, state: dict[str, torch.Tensor]) -> torch.Tensor:
         obj = state["obj"]
         in_region = torch.linalg.norm(obj[:, :2] - self.goal_pos[:, :2], dim=-1) < self.region_radius

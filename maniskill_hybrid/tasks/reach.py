@@ -38,3 +38,6 @@ class HybridReachEnv(HybridTaskEnv):
 
     def _success(self, state: dict[str, torch.Tensor]) -> torch.Tensor:
         return state["tip_to_object_dist"] < self.reach_threshold
+
+    def _stages(self, state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        return dict(approached=state["tip_to_object_dist"] < 2 * self.reach_threshold)

@@ -53,7 +53,15 @@ def test_train_and_evaluate_hybrid_reach(robot_tasks: None, tmp_path: Path) -> N
         )
     )
     assert report["object_split"] == "unseen" and report["num_episodes"] == 2
-    assert json.loads((tmp_path / "eval.json").read_text())["env_id"] == "HybridReach-v1"
+    written = json.loads((tmp_path / "eval.json").read_text())
+    assert written["env_id"] == "HybridReach-v1"
+    # Success per target category, from the unseen split, and Reach's one-stage funnel.
+    by_category = written["success_by_category"]
+    assert sum(c["episodes"] for c in by_category.values()) == 2
+    assert {e["category"] for e in written["episodes"]} == set(by_category)
+    assert set(written["funnel"]) == {"approached"}
+    assert {"reward_approach", "reward_collision"} <= {f"reward_{k}" for k in written["episodes"][0]["reward_terms"]}
+    assert (run / "stage_funnel.png").exists()
 
 
 def test_maniskill_vector_env_adapter_on_cpu(robot_tasks: None) -> None:
@@ -78,6 +86,9 @@ def test_maniskill_vector_env_adapter_on_cpu(robot_tasks: None) -> None:
         if step.episodes:
             break
     assert step.episodes and step.episodes[0].success is not None
+    episode = step.episodes[0]
+    assert episode.category in base.unwrapped.category_names
+    assert "approached" in episode.stages and "approach" in episode.reward_terms
     if step.truncated.all():
         assert not torch.equal(step.next_obs, step.obs)  # the final observation, not the reset one
     env.close()

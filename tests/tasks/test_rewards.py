@@ -60,9 +60,9 @@ def test_failure_gives_back_the_shaping(env_cache):
         _, _, _, _, info = env.step(expert.act())
         gained += float(info["reward_approach"][0])
     assert gained > 0
-    # Crash into the table: the step that fails returns the approach potential.
-    while True:
-        _, _, terminated, _, info = env.step({"joint_vel": np.array([0, -1, 0, 0, 0, 0], np.float32), "suction": 0})
+    # Crash the forearm into the table: the step that fails returns the approach potential.
+    for _ in range(100):
+        _, _, terminated, _, info = env.step({"joint_vel": np.array([0, -1, -1, 0, 0, 0], np.float32), "suction": 0})
         gained += float(info["reward_approach"][0])
         if bool(terminated[0]):
             break
