@@ -7,7 +7,6 @@ uniformly, so a few hundred episodes see them all, and the sequence is a functio
 from __future__ import annotations
 
 import gymnasium as gym
-import numpy as np
 import pytest
 
 import maniskill_hybrid  # noqa: F401
