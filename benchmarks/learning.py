@@ -29,7 +29,7 @@ import numpy as np
 import tyro
 
 from hybrid_agents.algorithms import AlgorithmConfig
-from hybrid_agents.config import MatmulPrecision, TrainConfig
+from hybrid_agents.training.config import MatmulPrecision, TrainConfig
 
 
 @dataclass
@@ -68,7 +68,7 @@ class Args:
 def run_ours(args: Args, seed: int) -> dict:
     import torch
 
-    from hybrid_agents.off_policy import train
+    from hybrid_agents.training.off_policy import train
 
     torch.set_num_threads(1)
     run_dir = args.out / f"hybrid_td3__seed{seed}"

@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import tyro
 
-from hybrid_agents.config import TrainConfig
-from hybrid_agents.logger import CSV_NAME, read_metrics
+from hybrid_agents.training.config import TrainConfig
+from hybrid_agents.training.logger import CSV_NAME, read_metrics
 
 
 @dataclass
@@ -60,7 +60,7 @@ def run_seed(args: Args, seed: int) -> dict:
     import torch
 
     from hybrid_agents.evaluate import EvaluateConfig, run_evaluation
-    from hybrid_agents.off_policy import train
+    from hybrid_agents.training.off_policy import train
 
     torch.set_num_threads(1)
     config = train_config(args, seed)

@@ -17,12 +17,11 @@ from dataclasses import dataclass
 import torch
 import tyro
 
-from hybrid_agents.algorithms import get_algorithm
-from hybrid_agents.buffer import ReplayBuffer
-from hybrid_agents.checkpoint import load_checkpoint
-from hybrid_agents.config import TrainConfig, matmul_precision
-from hybrid_agents.envs import build_env_kwargs, make_vector_env
-from hybrid_agents.normalizer import RunningNormalizer
+from hybrid_agents.envs.vector import build_env_kwargs, make_vector_env
+from hybrid_agents.training.agent import restore_agent
+from hybrid_agents.training.buffer import ReplayBuffer
+from hybrid_agents.training.checkpoint import load_checkpoint
+from hybrid_agents.training.config import TrainConfig, matmul_precision
 
 
 @dataclass
@@ -42,12 +41,8 @@ def main(args: Args) -> None:
     env_kwargs = build_env_kwargs(config.robot, config.object_split, config.env_kwargs)
     env = make_vector_env(config.env_id, 1, env_kwargs, sim_backend=config.sim_backend,
                           max_episode_steps=config.max_episode_steps)  # fmt: skip
-    algorithm = get_algorithm(config.algorithm)(
-        env.obs_dim, env.spec, config.algo, "cpu", args.seed
-    )
-    algorithm.load_state_dict(checkpoint["algorithm_state"])
-    normalizer = RunningNormalizer(env.obs_dim)
-    normalizer.load_state_dict(checkpoint["normalizer"])
+    agent = restore_agent(checkpoint, env.obs_dim, env.spec, "cpu", args.seed)
+    algorithm, normalizer = agent.algorithm, agent.normalizer
 
     buffer = ReplayBuffer(args.steps, env.obs_dim, env.spec.continuous_dim)
     obs = env.reset(seed=args.seed)

@@ -23,8 +23,8 @@ import numpy as np
 import torch
 import tyro
 
-from hybrid_agents.config import matmul_precision
 from hybrid_agents.throughput import ThroughputConfig, measure
+from hybrid_agents.training.config import matmul_precision
 
 
 @dataclass

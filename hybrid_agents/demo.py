@@ -18,10 +18,10 @@ from pathlib import Path
 
 import tyro
 
-from hybrid_agents.checkpoint import atomic_write_text
-from hybrid_agents.config import TrainConfig
 from hybrid_agents.evaluate import EvaluateConfig, run_evaluation
-from hybrid_agents.off_policy import train
+from hybrid_agents.training.checkpoint import atomic_write_text
+from hybrid_agents.training.config import TrainConfig
+from hybrid_agents.training.off_policy import train
 
 SPLITS = ("train", "unseen")
 

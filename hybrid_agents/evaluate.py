@@ -2,7 +2,7 @@
 
 Runs the deterministic policy (a_d = argmax pi_d, a_c = mu(s)) for N trials (default 100,
 the paper's) and writes a JSON with the success rate and its Wilson 95% interval, the mean
-return and the critics' estimation bias (see hybrid_agents.evaluation), optionally with mp4
+return and the critics' estimation bias (see hybrid_agents.training.rollouts), optionally with mp4
 videos. `--object-split unseen` evaluates on the held-out objects of the robot tasks; the
 split is passed to the env only when the env takes an `object_split` argument.
 """
@@ -20,23 +20,22 @@ from typing import Any
 import tyro
 
 from hybrid_agents.algorithms import get_algorithm
-from hybrid_agents.checkpoint import (
-    CheckpointError,
-    atomic_write_text,
-    check_compatible,
-    load_checkpoint,
-)
-from hybrid_agents.config import TrainConfig, resolve_device
-from hybrid_agents.envs import (
+from hybrid_agents.envs.spaces import UnsupportedSpaceError
+from hybrid_agents.envs.vector import (
     UnknownEnvError,
     build_env_kwargs,
     ensure_registered,
     env_accepts_kwarg,
     make_vector_env,
 )
-from hybrid_agents.evaluation import evaluate_policy
-from hybrid_agents.normalizer import RunningNormalizer
-from hybrid_agents.spaces import UnsupportedSpaceError
+from hybrid_agents.training.agent import restore_agent
+from hybrid_agents.training.checkpoint import (
+    CheckpointError,
+    atomic_write_text,
+    load_checkpoint,
+)
+from hybrid_agents.training.config import TrainConfig, resolve_device
+from hybrid_agents.training.rollouts import evaluate_policy
 
 
 @dataclass
@@ -82,7 +81,7 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
     """Evaluate and write the result JSON; returns what was written."""
     checkpoint = load_checkpoint(args.checkpoint, "cpu")
     config = TrainConfig.from_dict(checkpoint["config"])
-    algorithm_cls = get_algorithm(checkpoint["algorithm"])
+    get_algorithm(checkpoint["algorithm"])  # an unknown algorithm fails before the env is built
     device = resolve_device(args.device)
     ensure_registered(config.env_id)
     env_kwargs = build_env_kwargs(
@@ -121,22 +120,14 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
         render_mode="rgb_array" if args.video else None, video_dir=video_dir,
     )  # fmt: skip
     try:
-        check_compatible(
-            checkpoint,
-            checkpoint["algorithm"],
-            {"obs_dim": env.obs_dim, "action": env.spec.describe()},
-        )
-        algorithm = algorithm_cls(env.obs_dim, env.spec, config.algo, device, args.seed)
-        algorithm.load_state_dict(checkpoint["algorithm_state"])
-        normalizer = RunningNormalizer(env.obs_dim, device=device)
-        normalizer.load_state_dict(checkpoint["normalizer"])
+        agent = restore_agent(checkpoint, env.obs_dim, env.spec, device, args.seed)
         tolerance = (
             args.bias_tail_tolerance
             if args.bias_tail_tolerance is not None
             else config.bias_tail_tolerance
         )
         result = evaluate_policy(
-            algorithm, normalizer, env, args.num_trials, args.seed, config.algo.gamma, tolerance
+            agent.algorithm, agent.normalizer, env, args.num_trials, args.seed, config.algo.gamma, tolerance
         )
     finally:
         env.close()

@@ -14,9 +14,14 @@ import tyro
 from gymnasium import spaces
 
 from hybrid_agents.algorithms import AlgorithmConfig, get_algorithm
-from hybrid_agents.buffer import ReplayBuffer
-from hybrid_agents.config import MatmulPrecision, TrainConfig, matmul_precision, resolve_device
-from hybrid_agents.spaces import HybridActionSpec
+from hybrid_agents.envs.spaces import HybridActionSpec
+from hybrid_agents.training.buffer import ReplayBuffer
+from hybrid_agents.training.config import (
+    MatmulPrecision,
+    TrainConfig,
+    matmul_precision,
+    resolve_device,
+)
 
 
 @dataclass

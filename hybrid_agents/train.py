@@ -12,22 +12,23 @@ import sys
 
 import tyro
 
-from hybrid_agents.checkpoint import CheckpointError
-from hybrid_agents.config import TrainConfig
-from hybrid_agents.envs import UnknownEnvError
-from hybrid_agents.off_policy import train
-from hybrid_agents.spaces import UnsupportedSpaceError
+from hybrid_agents.envs.spaces import UnsupportedSpaceError
+from hybrid_agents.envs.vector import UnknownEnvError
+from hybrid_agents.training.checkpoint import CheckpointError
+from hybrid_agents.training.config import TrainConfig
+from hybrid_agents.training.off_policy import train
+from hybrid_agents.training.run_lock import RunFolderBusyError
 
 
 def main(argv: list[str] | None = None) -> int:
     config = tyro.cli(TrainConfig, args=argv)
     try:
         summary = train(config)
-    except (UnknownEnvError, UnsupportedSpaceError, CheckpointError, ValueError) as err:
+    except (UnknownEnvError, UnsupportedSpaceError, CheckpointError, RunFolderBusyError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     print(json.dumps(summary, indent=2))
-    return 0
+    return 130 if summary["interrupted"] else 0  # 128 + SIGINT, as shells report an interrupt
 
 
 if __name__ == "__main__":

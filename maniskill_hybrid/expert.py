@@ -3,7 +3,8 @@
 It proves each task is solvable and the suction works, and it is the demo policy. It reads
 the simulator's state (privileged: object poses, the goal) and moves the suction tip through
 task-space waypoints: above the target's top face, down onto it with suction ON, then to the
-goal, and for Put down onto the region with suction OFF. Damped least-squares differential IK
+goal, and for Put down onto the region with suction OFF. Each task declares its plan
+(``expert_plan``, :class:`~maniskill_hybrid.tasks.expert_plan.ExpertPlan`). Damped least-squares differential IK
 (SAPIEN's Pinocchio model gives the Jacobian) turns the tip's desired twist into joint
 velocities, normalized by the arm's speed limits: exactly the action a learned policy emits.
 Single env, physx_cpu.
@@ -54,7 +55,7 @@ class ScriptedExpert:
             raise ValueError("ScriptedExpert runs one env on physx_cpu")
         self.env = base
         self.gains = gains or ExpertGains()
-        self.task = type(base).__name__
+        self.plan = base.expert_plan
         art = base.agent.robot._objs[0]
         self.model = art.create_pinocchio_model()
         names = [link.name for link in base.agent.robot.get_links()]
@@ -123,7 +124,7 @@ class ScriptedExpert:
         if self.phase == "descend":
             waypoint = grasp - [0, 0, 0.003]
             speed = g.descend_speed
-            if self.task == "HybridReachEnv":
+            if not self.plan.attach:  # touch only
                 waypoint = grasp + [0, 0, 0.005]
             elif np.linalg.norm(grasp - tip) < 0.02:
                 suction = 1
@@ -133,10 +134,10 @@ class ScriptedExpert:
         offset = tip - obj[:3]  # tip relative to the held object's centre
         if self.phase == "lift":
             waypoint = np.array([tip[0], tip[1], self._lift_height])
-            if self.task == "HybridPickEnv" or tip[2] > waypoint[2] - g.waypoint_tolerance:
+            if self.plan.carry == "direct" or tip[2] > waypoint[2] - g.waypoint_tolerance:
                 self.phase = "carry"
         if self.phase == "carry":
-            if self.task == "HybridPickEnv":
+            if self.plan.carry == "direct":
                 waypoint = goal + offset
             else:
                 waypoint = np.array([goal[0] + offset[0], goal[1] + offset[1], max(tip[2], goal[2] + offset[2])])
@@ -144,9 +145,9 @@ class ScriptedExpert:
                     self.phase = "lower"
         if self.phase == "lower":
             speed = g.descend_speed
-            if self.task == "HybridMoveEnv":
+            if not self.plan.release_at_goal:
                 waypoint = goal + offset
-            else:  # Put: bring the object's bottom a few millimetres above the table, then let go
+            else:  # bring the object's bottom a few millimetres above the table, then let go
                 half_z = float(env.pool.half_extents[0, env.pool.chosen[0, 0], 2])
                 waypoint = np.array([goal[0] + offset[0], goal[1] + offset[1], half_z + 0.004 + offset[2]])
                 if obj[2] - half_z < 0.008:

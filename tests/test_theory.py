@@ -1,4 +1,4 @@
-"""Checks of hybrid_agents.theory: identities, exact vs Monte Carlo, closed forms, bad input.
+"""Checks of hybrid_agents.analysis.theory: identities, exact vs Monte Carlo, closed forms, bad input.
 
 Monte Carlo runs are small (at most a few 1e5 normal draws each) and seeded, so the file stays
 fast and deterministic; "within 4 se" uses the standard error the estimator reports.
@@ -14,8 +14,8 @@ import pytest
 import tyro
 from scipy import integrate
 
-from hybrid_agents import theory
-from hybrid_agents.theory import BiasParams
+from hybrid_agents.analysis import theory
+from hybrid_agents.analysis.theory import BiasParams
 
 SQRT_PI = math.sqrt(math.pi)
 

@@ -7,8 +7,8 @@ from typing import Any, Protocol
 
 import torch
 
-from hybrid_agents.buffer import ReplayBufferSamples
-from hybrid_agents.spaces import HybridActionSpec
+from hybrid_agents.envs.spaces import HybridActionSpec
+from hybrid_agents.training.buffer import ReplayBufferSamples
 
 
 @dataclass

@@ -22,9 +22,9 @@ import torch
 from torch.nn import functional as F
 
 from hybrid_agents.algorithms.common import AlgorithmConfig
-from hybrid_agents.buffer import ReplayBufferSamples
-from hybrid_agents.networks import CriticEnsemble, HybridActor
-from hybrid_agents.spaces import HybridActionSpec
+from hybrid_agents.algorithms.networks import CriticEnsemble, HybridActor
+from hybrid_agents.envs.spaces import HybridActionSpec
+from hybrid_agents.training.buffer import ReplayBufferSamples
 
 
 def make_adam(params, lr: float) -> torch.optim.Adam:

@@ -4,7 +4,7 @@ The catalog is the committed object library under ``maniskill_hybrid/assets/obje
 (``assets/objects`` at the repository root is a link to it): a ``manifest.json`` naming, for
 every object, a visual mesh (``.glb`` with its own colour or texture) and its convex
 decomposition (``.collision.ply``, one connected component per convex part, made offline by
-coacd; see :mod:`maniskill_hybrid.objects.build`). Nothing runs coacd at load time.
+coacd; see :mod:`maniskill_hybrid.tools.build`). Nothing runs coacd at load time.
 
 An :class:`ObjectSpec` adds its collision and visual shapes to a SAPIEN actor builder and
 gives a surface sample (points and outward normals) for the suction gate and the
@@ -172,7 +172,7 @@ def load_manifest(path: Path = MANIFEST) -> list[ObjectSpec]:
     if not path.is_file():
         raise AssetError(
             f"Object manifest missing: {path}. The library ships with the package; rebuild it with "
-            "`python -m maniskill_hybrid.objects.build` (needs the [assets] extra)."
+            "`python -m maniskill_hybrid.tools.build` (needs the [assets] extra)."
         )
     try:
         data = json.loads(path.read_text())

@@ -6,7 +6,10 @@ arm's flange, so that grasping behaves alike on every arm; only where it is moun
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from collections.abc import Sequence
+
+from .urdf import element_text, fmt, shape_xml
 
 CUP_BODY = (0.022, 0.040)  # radius, length
 CUP_BELLOW = (0.016, 0.020)
@@ -21,11 +24,6 @@ CUP_MATERIALS = (
 """The cup's two materials, to declare once at the top of a robot's URDF."""
 
 
-def fmt(values: Sequence[float]) -> str:
-    """Numbers as URDF writes them: space-separated, 6 significant digits."""
-    return " ".join(f"{v:.6g}" for v in values)
-
-
 def cup_xml(parent: str, xyz: Sequence[float] = (0, 0, 0), rpy: Sequence[float] = (0, 0, 0)) -> str:
     """Cup link fixed to ``parent`` at ``xyz``/``rpy`` (the flange, +z out) and a tip frame at its face."""
     body_r, body_l = CUP_BODY
@@ -36,13 +34,7 @@ def cup_xml(parent: str, xyz: Sequence[float] = (0, 0, 0), rpy: Sequence[float] 
              '      <mass value="0.1"/>', '      <inertia ixx="3e-5" ixy="0" ixz="0" iyy="3e-5" iyz="0" izz="2e-5"/>',
              "    </inertial>"]
     for centre, geometry, color in shapes:
-        for tag in ("visual", "collision"):
-            parts.append(f"    <{tag}>")
-            parts.append(f'      <origin xyz="{fmt(centre)}" rpy="0 0 0"/>')
-            parts.append(f"      <geometry>{geometry}</geometry>")
-            if tag == "visual":
-                parts.append(f'      <material name="{color}"/>')
-            parts.append(f"    </{tag}>")
+        parts += shape_xml(centre, geometry, color)
     parts.append("  </link>")
     parts += [f'  <joint name="{CUP_LINK}_joint" type="fixed">', f'    <parent link="{parent}"/>',
               f'    <child link="{CUP_LINK}"/>', f'    <origin xyz="{fmt(xyz)}" rpy="{fmt(rpy)}"/>', "  </joint>",
@@ -50,3 +42,9 @@ def cup_xml(parent: str, xyz: Sequence[float] = (0, 0, 0), rpy: Sequence[float] 
               f'  <joint name="{TIP_LINK}_joint" type="fixed">', f'    <parent link="{CUP_LINK}"/>',
               f'    <child link="{TIP_LINK}"/>', f'    <origin xyz="0 0 {CUP_LENGTH}" rpy="0 0 0"/>', "  </joint>"]
     return "\n".join(parts)
+
+
+def assemble(header: str, materials: str, elements: list[ET.Element], cup: str) -> str:
+    """A whole URDF: ``header``, the arm's ``materials`` and the cup's, the arm's links and
+    joints, the ``cup`` (from :func:`cup_xml`) and the closing tag."""
+    return "\n".join([header, materials, CUP_MATERIALS, element_text(elements), cup, "</robot>", ""])

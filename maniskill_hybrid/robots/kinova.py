@@ -7,8 +7,20 @@ import sapien
 from mani_skill.agents.base_agent import Keyframe
 from mani_skill.agents.registration import register_agent
 
-from .build_descriptions import KINOVA_EFFORT, KINOVA_JOINTS, KINOVA_SPEED, urdf_path
+from .paths import urdf_path
 from .suction_arm import SuctionArm
+
+KINOVA_JOINTS = tuple(f"joint_{i}" for i in range(1, 8))
+KINOVA_SPEED = (1.3963, 1.3963, 1.3963, 1.3963, 1.2218, 1.2218, 1.2218)
+"""Gen3 maximum joint speeds (rad/s) from Kinova's specification: large actuators (joints 1-4)
+1.39 rad/s (80 deg/s), small ones (5-7) 1.22 rad/s (70 deg/s). The 0.8727 rad/s (50 deg/s) also
+quoted for the Gen3 is a lower, software-imposed cap; the other arms use their hardware maxima,
+so this one does too."""
+KINOVA_EFFORT = (39.0, 39.0, 39.0, 39.0, 9.0, 9.0, 9.0)
+"""Gen3 actuator peak torques (Nm): large 39, small 9 (robosuite's 32/13 mixes them up)."""
+KINOVA_LIMITS = (None, 2.41, None, 2.66, None, 2.23, None)
+"""Joints 2, 4, 6 have these +- limits (rad); 1, 3, 5, 7 turn without end (written as +-2 pi so
+that joint-limit checks and normalizers stay finite; no episode winds a joint a full turn)."""
 
 # Cup 0.24 m above the spawn centre (-0.165, 0), pointing down, in Kinova's elbow-up posture
 # (joints 3 and 7 at pi and pi/2; solved by IK from the base at x = -0.615).

@@ -2,13 +2,22 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import sapien
 from mani_skill.agents.base_agent import Keyframe
 from mani_skill.agents.registration import register_agent
 
-from .build_descriptions import KUKA_EFFORT, KUKA_JOINTS, KUKA_SPEED, urdf_path
+from .paths import urdf_path
 from .suction_arm import SuctionArm
+
+KUKA_JOINTS = tuple(f"lbr_iiwa_joint_{i}" for i in range(1, 8))
+KUKA_SPEED_DEG = (85, 85, 100, 75, 130, 135, 135)
+"""LBR iiwa 14 R820 joint speeds (deg/s, KUKA's data sheet)."""
+KUKA_SPEED = tuple(round(math.radians(v), 4) for v in KUKA_SPEED_DEG)
+KUKA_EFFORT = (320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0)
+"""LBR iiwa 14 R820 maximum joint torques (Nm)."""
 
 # Cup 0.24 m above the spawn centre (-0.165, 0), pointing down, elbow up (solved by IK from the
 # base at x = -0.715: the tip sits 0.55 m in front of it).

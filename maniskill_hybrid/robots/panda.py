@@ -7,8 +7,13 @@ import sapien
 from mani_skill.agents.base_agent import Keyframe
 from mani_skill.agents.registration import register_agent
 
-from .build_descriptions import PANDA_EFFORT, PANDA_JOINTS, PANDA_SPEED, urdf_path
+from .paths import urdf_path
 from .suction_arm import SuctionArm
+
+PANDA_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
+PANDA_SPEED = (2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61)
+PANDA_EFFORT = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
+"""Franka's datasheet values (the source URDF already has them; kept explicit here)."""
 
 # Cup 0.24 m above the spawn centre (-0.165, 0), pointing down (solved by IK from the base at
 # x = -0.615, where ManiSkill's own tasks put the Panda).

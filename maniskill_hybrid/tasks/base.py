@@ -1,7 +1,9 @@
 """The scene, robot, objects, suction, observation, termination and reward of every task.
 
-Each task file (reach.py, pick.py, move.py, put.py) adds only its goal, its success test and
-which reward stages it uses; everything they share lives here.
+Each task file (reach.py, pick.py, move.py, put.py) adds its goal, its success test, and fills
+the hooks for what differs between tasks: stage potentials and velocity reward, stage flags,
+goal marker, and the scripted expert's plan. Everything they share lives here; saving and
+restoring state is in ``state.py``, the per-step measurements in ``step_state.py``.
 """
 
 from __future__ import annotations
@@ -28,6 +30,9 @@ from ..robots import DEFAULT_ROBOT, ROBOTS, SuctionArm, resolve_robot
 from ..robots.suction import SUCTION_MODES, SuctionCup
 from ..spaces import ACTION_FORMATS, action_spaces, parse_action
 from .configs import ROBOT_TASK_CONFIGS, RobotTaskConfig
+from .expert_plan import ExpertPlan
+from .state import TaskStateMixin
+from .step_state import StepState
 
 FAIL_REASONS = ("none", "arm_table_contact", "self_collision", "joint_limit", "object_out_of_workspace")
 """``info["fail_reason"]`` is an index into this tuple (0 = not failed)."""
@@ -39,18 +44,17 @@ HISTORY = 3
 """Joint positions j_{t-2:t} and the last three actions in the observation."""
 
 
-class HybridTaskEnv(BaseEnv):
+class HybridTaskEnv(TaskStateMixin, BaseEnv):
     """Base of the hybrid suction tasks; not registered itself."""
 
     SUPPORTED_ROBOTS: ClassVar[list[str]] = sorted(ROBOTS) + sorted(cls.uid for cls in ROBOTS.values())
     SUPPORTED_REWARD_MODES = rewards.REWARD_MODES
     agent: SuctionArm
 
-    max_episode_steps: int = 100
-    """The registered time limit. The time-out penalty falls on this step: an env wrapped with
-    another limit (``gym.make(..., max_episode_steps=N)``) should set this attribute to N."""
-    uses_transport: ClassVar[bool] = True
-    """Whether the task has the transport stage (False for Reach)."""
+    registered_time_limit: ClassVar[int] = 100
+    """The registered ``max_episode_steps`` of every task."""
+    expert_plan: ClassVar[ExpertPlan] = ExpertPlan()
+    """How the scripted expert solves the task (``maniskill_hybrid.expert``)."""
     joint_limit_margin: ClassVar[float] = 0.02
     """rad: a joint closer than this to a limit has left its allowable range (a failure)."""
     goal_clearance: ClassVar[float] = 0.12
@@ -67,6 +71,7 @@ class HybridTaskEnv(BaseEnv):
         suction_mode: str | None = None,
         reward_weights: rewards.RewardWeights | dict | None = None,
         action_space_format: str = "dict",
+        time_limit: int | None = None,
         **kwargs,
     ):
         if not isinstance(robot_uids, str):
@@ -94,6 +99,11 @@ class HybridTaskEnv(BaseEnv):
         self.action_space_format = action_space_format
         self.reward_weights = rewards.RewardWeights.from_any(reward_weights)
         self._signed_weights = rewards.signed_weights(self.reward_weights)
+        if time_limit is not None and (isinstance(time_limit, bool) or not isinstance(time_limit, int) or time_limit < 1):
+            raise ValueError(f"time_limit must be a positive int or None, got {time_limit!r}")
+        self.time_limit = time_limit if time_limit is not None else self.registered_time_limit
+        """The step the time-out penalty falls on. ``gym.make(..., max_episode_steps=N)`` sets
+        only the truncating wrapper: pass ``time_limit=N`` too (``hybrid_agents`` does)."""
         self.robot_init_qpos_noise = robot_init_qpos_noise
         self.task_cfg: RobotTaskConfig = ROBOT_TASK_CONFIGS[uid]
         super().__init__(*args, robot_uids=uid, **kwargs)
@@ -167,9 +177,9 @@ class HybridTaskEnv(BaseEnv):
         )
 
     @staticmethod
-    def _held_at_goal(state: dict[str, torch.Tensor], threshold: float) -> torch.Tensor:
+    def _held_at_goal(state: StepState, threshold: float) -> torch.Tensor:
         """Pick's and Move's success: the target is held, its centre within ``threshold``."""
-        return state["is_grasped"] & (state["object_to_goal_dist"] < threshold)
+        return state.is_grasped & (state.object_to_goal_dist < threshold)
 
     def _marker_position(self, goal: torch.Tensor) -> torch.Tensor:
         """Where the goal marker is drawn for a goal position (the goal itself by default)."""
@@ -249,7 +259,7 @@ class HybridTaskEnv(BaseEnv):
         target = center + rng.uniform(-extent, extent)
         goal = self._sample_goal(rng, target, half[0])
         placed = [(target, radius[0])]
-        keep_out = [(goal[:2], 0.05)] if self.uses_transport else []
+        keep_out = [(goal[:2], 0.05)] if self._goal_keep_out else []
         xy = [target]
         for a in range(1, len(radius)):
             for _ in range(200):
@@ -261,6 +271,9 @@ class HybridTaskEnv(BaseEnv):
             placed.append((cand, radius[a]))
             xy.append(cand)
         return np.stack(xy), goal
+
+    _goal_keep_out: ClassVar[bool] = True
+    """Distractors keep clear of the goal (not for Reach, whose goal is the target itself)."""
 
     def _sample_goal(self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray) -> np.ndarray:
         """The goal position for an episode; tasks override."""
@@ -342,29 +355,22 @@ class HybridTaskEnv(BaseEnv):
         # The first failure in FAIL_REASONS order (argmax returns the first maximum).
         fail_reason = torch.where(fail, fail_flags.int().argmax(dim=1) + 1, 0)
 
-        state = dict(
-            tip=tip, axis=axis, obj=obj, obj_vel=obj_vel, is_grasped=is_grasped,
-            tip_to_object_dist=tip_to_object_dist, object_to_goal_dist=object_to_goal_dist, up=up,
+        state = StepState(
+            tip=tip, axis=axis, obj=obj, obj_vel=obj_vel, up=up, target=target, is_grasped=is_grasped,
+            tip_to_surface=tip_to_surface, tip_to_object_dist=tip_to_object_dist,
+            object_to_goal_dist=object_to_goal_dist, initial_obj_pos=self.initial_obj_pos,
         )
-        state["initial_obj_pos"] = self.initial_obj_pos
         success = self._success(state) & ~fail
         terminated = success | fail
 
-        # Transport counts once contact has been established (held now, or held and let go):
-        # Put's release at the goal must not throw away the progress that led there.
-        contact_made = is_grasped | (self.suction.released & (self.suction.held < 0))
-        phi = rewards.closeness(torch.stack([tip_to_object_dist, object_to_goal_dist], dim=1))
-        transport_phi = contact_made.float() * (0.5 + 0.5 * phi[:, 1]) if self.uses_transport else torch.zeros_like(phi[:, 1])
-        phi = torch.stack([phi[:, 0], transport_phi], dim=1)
+        phi = self._stage_potentials(state)
         self._next_potential = torch.where(fail[:, None], torch.zeros_like(phi), phi)
         potential_gain = self._next_potential - self._prev_potential
-        goal_dir = object_to_goal / object_to_goal_dist.clamp(min=1e-6)[:, None]
-        velocity = is_grasped.float() * ((obj_vel * goal_dir).sum(-1) / 0.5).clamp(-1, 1)
-        timeout = (self.elapsed_steps >= self.max_episode_steps) & ~terminated
+        timeout = (self.elapsed_steps >= self.time_limit) & ~terminated
         terms = {
             "approach": potential_gain[:, 0],
             "transport": potential_gain[:, 1],
-            "velocity": velocity if self.uses_transport else torch.zeros_like(velocity),
+            "velocity": self._velocity_reward(state, object_to_goal),
             "collision": (contacts.arm_table | contacts.cup_table | contacts.self_collision | contacts.arm_object).float(),
             "timeout": timeout.float(),
             "inclination": rewards.inclination(axis),
@@ -391,11 +397,26 @@ class HybridTaskEnv(BaseEnv):
         info.update({f"reward_{k}": v for k, v in terms.items()})
         info.update({f"stage_{k}": v for k, v in self._stages(state).items()})
         info["target_category"] = self._target_category_ids[torch.arange(n, device=self.device), target]
-        self._obs_cache = dict(tip=tip, axis=axis, obj=obj, tip_to_surface=tip_to_surface, up=up, target=target)
+        info.update(state.to_info())
         return info
 
-    def _success(self, state: dict[str, torch.Tensor]) -> torch.Tensor:
+    def _success(self, state: StepState) -> torch.Tensor:
         raise NotImplementedError
+
+    # -- reward staging: the hooks a task fills --------------------------------------------------
+    def _stage_potentials(self, state: StepState) -> torch.Tensor:
+        """[N, 2] potentials of the approach and transport stages (``rewards`` module).
+
+        Transport counts once contact has been established (held now, or held and let go):
+        Put's release at the goal must not throw away the progress that led there."""
+        contact_made = state.is_grasped | (self.suction.released & (self.suction.held < 0))
+        phi = rewards.closeness(torch.stack([state.tip_to_object_dist, state.object_to_goal_dist], dim=1))
+        return torch.stack([phi[:, 0], contact_made.float() * (0.5 + 0.5 * phi[:, 1])], dim=1)
+
+    def _velocity_reward(self, state: StepState, object_to_goal: torch.Tensor) -> torch.Tensor:
+        """The held target's speed toward the goal, over 0.5 m/s, clipped to [-1, 1]."""
+        goal_dir = object_to_goal / state.object_to_goal_dist.clamp(min=1e-6)[:, None]
+        return state.is_grasped.float() * ((state.obj_vel * goal_dir).sum(-1) / 0.5).clamp(-1, 1)
 
     stage_approach_distance: ClassVar[float] = 0.02
     """m: the tip counts as having approached the target within this distance of its surface."""
@@ -404,16 +425,16 @@ class HybridTaskEnv(BaseEnv):
     stage_goal_distance: ClassVar[float] = 0.05
     """m: a held target counts as near the goal within this distance of it."""
 
-    def _stages(self, state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    def _stages(self, state: StepState) -> dict[str, torch.Tensor]:
         """The task's stage flags of this step, in order (``info["stage_*"]``). An episode's
         funnel is which of them were ever true: it shows where failing episodes stop."""
-        held = state["is_grasped"]
-        moved = torch.linalg.norm(state["obj"][:, :3] - state["initial_obj_pos"], dim=-1)
+        held = state.is_grasped
+        moved = torch.linalg.norm(state.obj[:, :3] - state.initial_obj_pos, dim=-1)
         return dict(
-            approached=state["tip_to_object_dist"] < self.stage_approach_distance,
+            approached=state.tip_to_object_dist < self.stage_approach_distance,
             attached=held,
             carried=held & (moved > self.stage_carry_distance),
-            near_goal=held & (state["object_to_goal_dist"] < self.stage_goal_distance),
+            near_goal=held & (state.object_to_goal_dist < self.stage_goal_distance),
         )
 
     # ------------------------------------------------------------------------------------------
@@ -426,18 +447,18 @@ class HybridTaskEnv(BaseEnv):
         )
 
     def _get_obs_extra(self, info: dict):
-        c = self._obs_cache
-        tip_pos, obj_pos = c["tip"][:, :3], c["obj"][:, :3]
+        state = StepState.from_info(info)
+        tip_pos, obj_pos = state.tip[:, :3], state.obj[:, :3]
         return dict(
             tip_pos=tip_pos,
-            tip_axis=c["axis"],
+            tip_axis=state.axis,
             tip_to_object=obj_pos - tip_pos,
-            tip_to_surface=c["tip_to_surface"],
+            tip_to_surface=state.tip_to_surface,
             object_to_goal=self.goal_pos - obj_pos,
             tip_to_goal=self.goal_pos - tip_pos,
             goal_pos=self.goal_pos.clone(),
-            object_half_extents=take(self.pool.half_extents, c["target"]),
-            object_up=c["up"],
+            object_half_extents=take(self.pool.half_extents, state.target),
+            object_up=state.up,
             suction=torch.stack(
                 [self.suction.attached.float(), self.suction.released.float(), self.suction.command], dim=1
             ),
@@ -457,66 +478,10 @@ class HybridTaskEnv(BaseEnv):
     def compute_sparse_reward(self, obs: Any, action: torch.Tensor, info: dict):
         return info["success"].float()
 
-    # ------------------------------------------------------------------------------------------
-    # State
-    # ------------------------------------------------------------------------------------------
-    def get_state_dict(self):
-        """ManiSkill's sim and controller state plus suction and task state ([N, k] tensors)."""
-        state = super().get_state_dict()
-        state["suction"] = self.suction.get_state()
-        state["task"] = {key: value.reshape(self.num_envs, -1).clone() for key, value in self._task_state().items()}
-        return state
-
     def _task_state(self) -> dict[str, torch.Tensor]:
+        """The task's own buffers, saved and restored with the sim state (``tasks/state.py``)."""
         return dict(
             goal_pos=self.goal_pos, chosen=self.pool.chosen, initial_up=self.initial_up,
             qpos_history=self._qpos_history, action_history=self._action_history,
             current_action=self._current_action, prev_potential=self._prev_potential,
         )
-
-    def set_state_dict(self, state: dict, env_idx: torch.Tensor | None = None):
-        state = dict(state)
-        suction = state.pop("suction", None)
-        task = state.pop("task", None)
-        controller = state.get("controller")
-        super().set_state_dict(state, env_idx)
-        idx = torch.arange(self.num_envs, device=self.device) if env_idx is None else torch.as_tensor(env_idx, device=self.device).long()
-        if controller is not None:  # ManiSkill's set_state_dict leaves the PD targets as they were
-            target = torch.as_tensor(controller["target_qpos"], device=self.device).float()
-            ctrl = self.agent.controller
-            ctrl._target_qpos[idx] = target if target.shape[0] == len(idx) else target[idx]
-            ctrl.set_drive_targets(ctrl._target_qpos)
-        if task is not None:
-            for key, dst in self._task_state().items():
-                src = torch.as_tensor(task[key], device=self.device).to(dst.dtype)
-                src = src if src.shape[0] == len(idx) else src[idx]
-                dst[idx] = src.reshape(len(idx), *dst.shape[1:])
-            if self.goal_site is not None:
-                self.goal_site.set_pose(Pose.create_from_pq(self._marker_position(self.goal_pos)))
-        if suction is not None:
-            self.suction.set_state(suction, idx)
-
-    def set_state(self, state: torch.Tensor, env_idx: torch.Tensor | None = None):
-        """Restore a flat state vector: every part of ``get_state_dict``, suction and task too.
-
-        (ManiSkill's own version rebuilds only actors and articulations from the vector.)
-        """
-        self.set_state_dict(_unflatten_like(self._init_raw_state, torch.as_tensor(state)), env_idx)
-
-
-def _unflatten_like(template: dict, flat: torch.Tensor, start: int = 0) -> dict:
-    """Cut a flat [N, D] state back into the nested layout of ``template`` (insertion order,
-    as ManiSkill's ``flatten_state_dict`` writes it)."""
-
-    def cut(node, offset):
-        out = {}
-        for key, value in node.items():
-            if isinstance(value, dict):
-                out[key], offset = cut(value, offset)
-            else:
-                width = value.shape[-1] if value.dim() > 1 else 1
-                out[key] = flat[:, offset:offset + width] if value.dim() > 1 else flat[:, offset]
-                offset += width
-        return out, offset
-
-    return cut(template, start)[0]

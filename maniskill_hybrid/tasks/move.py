@@ -7,6 +7,8 @@ import torch
 from mani_skill.utils.registration import register_env
 
 from .base import HybridTaskEnv
+from .expert_plan import ExpertPlan
+from .step_state import StepState
 
 
 @register_env("HybridMove-v1", max_episode_steps=100)
@@ -29,6 +31,7 @@ class HybridMoveEnv(HybridTaskEnv):
     """
 
     goal_threshold = 0.03
+    expert_plan = ExpertPlan()
 
     def _build_goal_site(self):
         return self._build_goal_sphere(self.goal_threshold)
@@ -36,5 +39,5 @@ class HybridMoveEnv(HybridTaskEnv):
     def _sample_goal(self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray) -> np.ndarray:
         return self._sample_table_goal(rng, target_xy, target_half)
 
-    def _success(self, state: dict[str, torch.Tensor]) -> torch.Tensor:
+    def _success(self, state: StepState) -> torch.Tensor:
         return self._held_at_goal(state, self.goal_threshold)

@@ -7,6 +7,8 @@ import torch
 from mani_skill.utils.registration import register_env
 
 from .base import HybridTaskEnv
+from .expert_plan import ExpertPlan
+from .step_state import StepState
 
 
 @register_env("HybridPick-v1", max_episode_steps=100)
@@ -30,6 +32,7 @@ class HybridPickEnv(HybridTaskEnv):
     """
 
     goal_threshold = 0.03
+    expert_plan = ExpertPlan(carry="direct")
 
     def _build_goal_site(self):
         return self._build_goal_sphere(self.goal_threshold)
@@ -41,5 +44,5 @@ class HybridPickEnv(HybridTaskEnv):
         z = rng.uniform(*self.task_cfg.goal_height)
         return np.array([xy[0], xy[1], z], np.float32)
 
-    def _success(self, state: dict[str, torch.Tensor]) -> torch.Tensor:
+    def _success(self, state: StepState) -> torch.Tensor:
         return self._held_at_goal(state, self.goal_threshold)

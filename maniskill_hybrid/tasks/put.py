@@ -8,6 +8,8 @@ import torch
 from mani_skill.utils.registration import register_env
 
 from .base import HybridTaskEnv
+from .expert_plan import ExpertPlan
+from .step_state import StepState
 
 
 @register_env("HybridPut-v1", max_episode_steps=100)
@@ -32,6 +34,7 @@ class HybridPutEnv(HybridTaskEnv):
     """
 
     region_radius = 0.05
+    expert_plan = ExpertPlan(release_at_goal=True)
     rest_speed = 0.05
     rest_height_tolerance = 0.015
 
@@ -54,19 +57,19 @@ class HybridPutEnv(HybridTaskEnv):
     def _sample_goal(self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray) -> np.ndarray:
         return self._sample_table_goal(rng, target_xy, target_half)
 
-    def _stages(self, state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    def _stages(self, state: StepState) -> dict[str, torch.Tensor]:
         # Near the goal: held above the region; then released inside it (resting or not).
-        obj = state["obj"]
+        obj = state.obj
         in_region = torch.linalg.norm(obj[:, :2] - self.goal_pos[:, :2], dim=-1) < self.region_radius
         stages = super()._stages(state)
-        stages["near_goal"] = state["is_grasped"] & in_region
+        stages["near_goal"] = state.is_grasped & in_region
         stages["released_in_region"] = self.suction.released & ~self.suction.attached & in_region
         return stages
 
-    def _success(self, state: dict[str, torch.Tensor]) -> torch.Tensor:
-        obj = state["obj"]
+    def _success(self, state: StepState) -> torch.Tensor:
+        obj = state.obj
         in_region = torch.linalg.norm(obj[:, :2] - self.goal_pos[:, :2], dim=-1) < self.region_radius
         resting = (obj[:, 2] - self.goal_pos[:, 2]).abs() < self.rest_height_tolerance
-        still = torch.linalg.norm(state["obj_vel"], dim=-1) < self.rest_speed
+        still = torch.linalg.norm(state.obj_vel, dim=-1) < self.rest_speed
         let_go = self.suction.released & ~self.suction.attached
         return let_go & in_region & resting & still

@@ -7,6 +7,8 @@ import torch
 from mani_skill.utils.registration import register_env
 
 from .base import HybridTaskEnv
+from .expert_plan import ExpertPlan
+from .step_state import StepState
 
 
 @register_env("HybridReach-v1", max_episode_steps=100)
@@ -29,15 +31,24 @@ class HybridReachEnv(HybridTaskEnv):
       comes within ``joint_limit_margin`` of a limit; the target leaves the workspace
     """
 
-    uses_transport = False
     reach_threshold = 0.02
+    expert_plan = ExpertPlan(attach=False)
+    _goal_keep_out = False
 
     def _sample_goal(self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray) -> np.ndarray:
         # The goal of Reach is the target itself; p_og stays near zero unless it is pushed.
         return np.array([target_xy[0], target_xy[1], target_half[2]], np.float32)
 
-    def _success(self, state: dict[str, torch.Tensor]) -> torch.Tensor:
-        return state["tip_to_object_dist"] < self.reach_threshold
+    def _success(self, state: StepState) -> torch.Tensor:
+        return state.tip_to_object_dist < self.reach_threshold
 
-    def _stages(self, state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        return dict(approached=state["tip_to_object_dist"] < 2 * self.reach_threshold)
+    # Reach has one stage: no transport potential, no velocity reward.
+    def _stage_potentials(self, state: StepState) -> torch.Tensor:
+        approach = super()._stage_potentials(state)[:, 0]
+        return torch.stack([approach, torch.zeros_like(approach)], dim=1)
+
+    def _velocity_reward(self, state: StepState, object_to_goal: torch.Tensor) -> torch.Tensor:
+        return torch.zeros_like(state.tip_to_object_dist)
+
+    def _stages(self, state: StepState) -> dict[str, torch.Tensor]:
+        return dict(approached=state.tip_to_object_dist < 2 * self.reach_threshold)

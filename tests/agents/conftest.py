@@ -19,7 +19,7 @@ def single_torch_thread() -> None:
 @pytest.fixture(scope="session")
 def trained_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """One short toy run shared by the checkpoint and evaluation tests (read-only for them)."""
-    from hybrid_agents.off_policy import train
+    from hybrid_agents.training.off_policy import train
 
     run_dir = tmp_path_factory.mktemp("runs") / "toy"
     train(tiny_config(run_dir))

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from hybrid_agents.algorithms import AlgorithmConfig
-from hybrid_agents.config import TrainConfig
+from hybrid_agents.training.config import TrainConfig
 
 
 def tiny_config(run_dir: Path | str, **overrides) -> TrainConfig:

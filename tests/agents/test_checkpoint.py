@@ -11,11 +11,11 @@ import pytest
 import torch
 
 from hybrid_agents.algorithms import AlgorithmConfig, get_algorithm
-from hybrid_agents.checkpoint import REQUIRED_KEYS, CheckpointError, load_checkpoint
-from hybrid_agents.config import TrainConfig
-from hybrid_agents.envs import make_vector_env
+from hybrid_agents.envs.vector import make_vector_env
 from hybrid_agents.evaluate import EvaluateConfig, run_evaluation
-from hybrid_agents.off_policy import train
+from hybrid_agents.training.checkpoint import REQUIRED_KEYS, CheckpointError, load_checkpoint
+from hybrid_agents.training.config import TrainConfig
+from hybrid_agents.training.off_policy import train
 
 from .helpers import tiny_config
 
@@ -71,7 +71,7 @@ def test_algorithm_state_round_trip(trained_run: Path) -> None:
         algo.load_state_dict(load_checkpoint(trained_run)["algorithm_state"])
         copies.append(algo)
     env.close()
-    from hybrid_agents.buffer import ReplayBufferSamples
+    from hybrid_agents.training.buffer import ReplayBufferSamples
 
     batch = ReplayBufferSamples(
         torch.randn(16, 6),

@@ -12,7 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from hybrid_agents import algorithms, config, evaluate, train
+from hybrid_agents import algorithms, evaluate, train
+from hybrid_agents.training import config
 
 ROOT = Path(__file__).resolve().parents[2]
 

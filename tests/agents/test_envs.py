@@ -5,9 +5,14 @@ from __future__ import annotations
 import pytest
 import torch
 
-from hybrid_agents.envs import UnknownEnvError, build_env_kwargs, env_accepts_kwarg, make_vector_env
-from hybrid_agents.off_policy import train
-from hybrid_agents.spaces import UnsupportedSpaceError
+from hybrid_agents.envs.spaces import UnsupportedSpaceError
+from hybrid_agents.envs.vector import (
+    UnknownEnvError,
+    build_env_kwargs,
+    env_accepts_kwarg,
+    make_vector_env,
+)
+from hybrid_agents.training.off_policy import train
 
 from .helpers import tiny_config
 

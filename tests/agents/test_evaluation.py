@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hybrid_agents.evaluation import (
+from hybrid_agents.training.rollouts import (
     EpisodeTrace,
     discounted_returns,
     estimation_bias,

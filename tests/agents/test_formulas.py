@@ -12,8 +12,8 @@ import torch
 from gymnasium import spaces
 
 from hybrid_agents.algorithms import DDPG, AlgorithmConfig, HybridTD3, TD3Greedy
-from hybrid_agents.buffer import ReplayBufferSamples
-from hybrid_agents.spaces import HybridActionSpec
+from hybrid_agents.envs.spaces import HybridActionSpec
+from hybrid_agents.training.buffer import ReplayBufferSamples
 
 OBS_DIM, GAMMA = 4, 0.9
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-from hybrid_agents import toy_envs  # noqa: F401  (registers HybridToyReach-v0)
 from hybrid_agents.algorithms import AlgorithmConfig
-from hybrid_agents.off_policy import train
+from hybrid_agents.envs import toy as toy_envs  # noqa: F401  (registers HybridToyReach-v0)
+from hybrid_agents.training.off_policy import train
 
 from .helpers import tiny_config
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from hybrid_agents.normalizer import RunningNormalizer
+from hybrid_agents.training.normalizer import RunningNormalizer
 
 
 def test_matches_numpy_mean_and_population_variance() -> None:

@@ -6,8 +6,8 @@ import pytest
 import torch
 
 from hybrid_agents.algorithms.hybrid_td3 import HybridTD3
-from hybrid_agents.config import matmul_precision
-from hybrid_agents.off_policy import train
+from hybrid_agents.training.config import matmul_precision
+from hybrid_agents.training.off_policy import train
 
 from .helpers import tiny_config
 

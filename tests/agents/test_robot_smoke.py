@@ -10,7 +10,7 @@ import pytest
 
 from hybrid_agents.algorithms import AlgorithmConfig
 from hybrid_agents.evaluate import EvaluateConfig, run_evaluation
-from hybrid_agents.off_policy import train
+from hybrid_agents.training.off_policy import train
 
 from .helpers import tiny_config
 
@@ -71,7 +71,7 @@ def test_maniskill_vector_env_adapter_on_cpu(robot_tasks: None) -> None:
     import torch
     from mani_skill.vector.wrappers.gymnasium import ManiSkillVectorEnv
 
-    from hybrid_agents.envs import HybridVectorEnv
+    from hybrid_agents.envs.vector import HybridVectorEnv
 
     base = gym.make(
         "HybridReach-v1", num_envs=1, obs_mode="state", sim_backend="physx_cpu", max_episode_steps=3

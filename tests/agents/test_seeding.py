@@ -6,8 +6,8 @@ import csv
 
 import torch
 
-from hybrid_agents.checkpoint import load_checkpoint
-from hybrid_agents.off_policy import train
+from hybrid_agents.training.checkpoint import load_checkpoint
+from hybrid_agents.training.off_policy import train
 
 from .helpers import tiny_config
 

@@ -7,7 +7,7 @@ import pytest
 import torch
 from gymnasium import spaces
 
-from hybrid_agents.spaces import HybridActionSpec, UnsupportedSpaceError, observation_dim
+from hybrid_agents.envs.spaces import HybridActionSpec, UnsupportedSpaceError, observation_dim
 
 BOX3 = spaces.Box(-2.0, 4.0, (3,), np.float32)
 

@@ -7,15 +7,15 @@ import json
 import numpy as np
 import pytest
 
-from maniskill_hybrid.objects import shapes
 from maniskill_hybrid.objects.catalog import ASSET_ROOT, MANIFEST
+from maniskill_hybrid.tools import shapes
 
 
 def test_seeded_build_reproduces_the_committed_files(tmp_path):
     """A parametric shape, a pybullet_data mesh and a concave one, rebuilt from scratch."""
     pytest.importorskip("coacd")
     pytest.importorskip("pybullet_data")
-    from maniskill_hybrid.objects.build import Args, build
+    from maniskill_hybrid.tools.build import Args, build
 
     out = tmp_path / "library"
     build(Args(out=out, only=("box", "jenga", "u_channel"), cache=tmp_path / "cache", sheet=False))

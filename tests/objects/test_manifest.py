@@ -11,7 +11,7 @@ import pytest
 import trimesh
 
 from maniskill_hybrid.objects.catalog import ASSET_ROOT, MAX_OBJECT_MASS, MAX_SIZE, MIN_SIZE, SPLITS
-from maniskill_hybrid.objects.recipes import TRAIN_PALETTE, UNSEEN_PALETTE, UNSEEN_PATTERNS
+from maniskill_hybrid.tools.recipes import TRAIN_PALETTE, UNSEEN_PALETTE, UNSEEN_PATTERNS
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -114,7 +114,7 @@ def test_repo_root_assets_link():
 def test_contact_sheet_has_a_tile_per_category(manifest, split):
     from PIL import Image
 
-    from maniskill_hybrid.objects.sheet import COLUMNS, LABEL, TILE
+    from maniskill_hybrid.tools.sheet import COLUMNS, LABEL, TILE
 
     count = len(manifest["splits"][split])
     with Image.open(ASSET_ROOT / f"{split}.png") as image:

@@ -9,8 +9,11 @@ import numpy as np
 import pytest
 
 from maniskill_hybrid.robots import ROBOTS, resolve_robot
-from maniskill_hybrid.robots import build_descriptions as bd
+from maniskill_hybrid.robots import ur5e as ur5e_module
 from maniskill_hybrid.robots.cup import CUP_LENGTH
+from maniskill_hybrid.robots.paths import package_dir, urdf_path
+from maniskill_hybrid.robots.ur5e import ur5e_urdf_path
+from maniskill_hybrid.tools import build_descriptions as bd
 
 from .conftest import ARMS
 
@@ -23,8 +26,8 @@ def test_committed_description_matches_generator(arm):
     if importlib.util.find_spec(SOURCES[arm]) is None:  # find, not import: robosuite lacks its deps
         pytest.skip(f"{SOURCES[arm]} (the {arm} source) is not installed")
     desc = bd.BUILDERS[arm]()
-    hint = "run python -m maniskill_hybrid.robots.build_descriptions"
-    path = bd.urdf_path(arm)
+    hint = "run python -m maniskill_hybrid.tools.build_descriptions"
+    path = urdf_path(arm)
     assert path.read_text() == desc.urdf, hint
     srdf = path.with_suffix(".srdf")
     assert (srdf.read_text() if srdf.exists() else None) == desc.srdf, hint
@@ -44,7 +47,7 @@ def _limits(urdf_text: str, joints) -> tuple[list[float], list[float]]:
 @pytest.mark.parametrize("arm", ARMS)
 def test_urdf_limits_are_the_datasheet_values(arm):
     cls = ROBOTS[arm]
-    text = bd.ur5e_urdf_path().read_text() if arm == "ur5e" else open(cls.urdf_path).read()
+    text = ur5e_urdf_path().read_text() if arm == "ur5e" else open(cls.urdf_path).read()
     speed, effort = _limits(text, cls.arm_joint_names)
     assert np.allclose(speed, cls.speed_limits, atol=1e-4) and np.allclose(effort, cls.effort_limits)
     assert len(cls.arm_joint_names) == len(cls.home_qpos) == len(cls.speed_limits) == len(cls.effort_limits)
@@ -58,7 +61,7 @@ def test_urdf_limits_are_the_datasheet_values(arm):
 @pytest.mark.parametrize("arm", ARMS)
 def test_cup_and_tip_at_the_flange(arm):
     cls = ROBOTS[arm]
-    text = bd.ur5e_urdf_path().read_text() if arm == "ur5e" else open(cls.urdf_path).read()
+    text = ur5e_urdf_path().read_text() if arm == "ur5e" else open(cls.urdf_path).read()
     joints = {j.get("name"): j for j in ET.fromstring(text).iter("joint")}
     tip = joints["suction_tip_joint"]
     assert tip.find("parent").get("link") == cls.cup_link_name and tip.find("child").get("link") == cls.tip_link_name
@@ -73,8 +76,8 @@ def test_short_names_resolve():
 
 
 def test_ur5e_paths_point_into_the_installed_package():
-    path = bd.ur5e_urdf_path()
-    assert path == bd.ur5e_urdf_path()  # stable: the same content maps to the same file
+    path = ur5e_urdf_path()
+    assert path == ur5e_urdf_path()  # stable: the same content maps to the same file
     meshes = [m.get("filename") for m in ET.parse(path).getroot().iter("mesh")]
     assert meshes and all(("airo_models" in m) and __import__("os").path.isfile(m) for m in meshes)
 
@@ -85,14 +88,14 @@ def test_ur5e_without_airo_models_says_what_to_install(monkeypatch):
     def missing(name):
         raise ModuleNotFoundError(name)
 
-    monkeypatch.setattr(bd, "_package_dir", missing)
+    monkeypatch.setattr(ur5e_module, "package_dir", missing)
     with pytest.raises(ModuleNotFoundError, match="pip install airo-models"):
         gym.make("HybridPick-v1", robot_uids="ur5e", obs_mode="state", sim_backend="physx_cpu", render_backend="cpu")
 
 
 def _mjcf_flange(q: np.ndarray) -> np.ndarray:
     """Kinova's flange (right_hand) position straight from robosuite's MJCF, for q."""
-    root = ET.parse(bd._package_dir("robosuite") / "models/assets/robots/kinova3/robot.xml").getroot()
+    root = ET.parse(package_dir("robosuite") / "models/assets/robots/kinova3/robot.xml").getroot()
     body, pose, i = root.find("worldbody/body/body"), np.eye(4), 0
     while (body := body.find("body")) is not None:
         step = np.eye(4)

@@ -30,7 +30,7 @@ def test_make_reset_step(env_cache, env_id):
 
 def test_max_episode_steps_is_100(env_cache):
     env = env_cache("HybridReach-v1")
-    assert env._max_episode_steps == 100 == env.unwrapped.max_episode_steps
+    assert env._max_episode_steps == 100 == env.unwrapped.time_limit
 
 
 def test_flat_box_form(env_cache):

@@ -103,3 +103,15 @@ def test_time_limit_truncates_with_timeout_penalty(env_cache):
         if step < 99:
             assert float(info["reward_timeout"][0]) == 0.0 and not bool(truncated[0])
     assert bool(truncated[0]) and float(info["reward_timeout"][0]) == 1.0
+
+
+def test_explicit_time_limit_moves_the_timeout_penalty():
+    from .conftest import make
+
+    env = make("HybridReach-v1", num_distractors=0, max_episode_steps=5, time_limit=5)
+    env.reset(seed=0)
+    for step in range(5):
+        _, _, _, truncated, info = env.step(ZERO)
+        assert float(info["reward_timeout"][0]) == (1.0 if step == 4 else 0.0)
+    assert bool(truncated[0])
+    env.close()

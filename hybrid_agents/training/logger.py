@@ -13,7 +13,7 @@ import math
 import time
 from pathlib import Path
 
-from hybrid_agents.checkpoint import atomic_write_text
+from hybrid_agents.training.checkpoint import atomic_write_text
 
 CSV_NAME = "metrics.csv"
 CSV_HEADER = ("step", "name", "value", "wall_time")

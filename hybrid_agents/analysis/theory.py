@@ -27,7 +27,7 @@ Convention for TQC/ACC (as in the TQC paper and the paper's table): N critics wi
 NM atoms in all; k is the number of atoms kept *per critic* (1 <= k <= M), so kN atoms are kept
 (kN - beta for HyACC). The appendix text swaps the words "critics" and "atoms"; only NM matters.
 
-Run ``python -m hybrid_agents.theory`` for the variant table, the paper's TQC/ACC table
+Run ``python -m hybrid_agents.analysis.theory`` for the variant table, the paper's TQC/ACC table
 (k = 20..24), the greedy-vs-marginalized TD3 comparison and where the claimed ordering holds;
 ``--json`` prints the same rows as JSON.
 """

@@ -3,8 +3,8 @@
 `learning_curve.png`: evaluation return and success rate (with the Wilson 95% band) over
 env steps, and the training episode return. `estimation_bias.png`: the critics'
 estimation bias over env steps (min of the critics, their mean, and the bootstrapped
-variant; see `hybrid_agents.evaluation`). `stage_funnel.png`: the fraction of evaluation and
-training episodes that reached each stage of the task (`hybrid_agents.episode_metrics`).
+variant; see `hybrid_agents.training.rollouts`). `stage_funnel.png`: the fraction of evaluation and
+training episodes that reached each stage of the task (`hybrid_agents.analysis.episode_metrics`).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 
-from hybrid_agents.logger import CSV_NAME, read_metrics  # noqa: E402
+from hybrid_agents.training.logger import CSV_NAME, read_metrics  # noqa: E402
 
 
 def _finite(steps: list[int], values: list[float]) -> tuple[list[int], list[float]]:

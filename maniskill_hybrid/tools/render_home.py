@@ -1,6 +1,6 @@
 """Render every arm in its home pose over the table: one tile per arm, side by side.
 
-    python -m maniskill_hybrid.robots.render_home --out docs/robots.png
+    python -m maniskill_hybrid.tools.render_home --out docs/robots.png
 
 Each tile is HybridReach-v1's human render camera (physx_cpu, CPU rendering) right after a
 reset without joint noise, so what it shows is the keyframe the tasks start from.
@@ -17,7 +17,7 @@ import tyro
 from mani_skill.utils import sapien_utils
 from PIL import Image, ImageDraw, ImageFont
 
-from . import ROBOTS
+from ..robots import ROBOTS
 
 CAMERA_EYE = (0.45, 1.05, 0.75)
 CAMERA_TARGET = (-0.45, 0.0, 0.25)

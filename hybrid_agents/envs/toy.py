@@ -132,7 +132,7 @@ def register_toy_envs() -> None:
     if "HybridToyReach-v0" not in gym.registry:
         gym.register(
             "HybridToyReach-v0",
-            entry_point="hybrid_agents.toy_envs:HybridToyReach",
+            entry_point="hybrid_agents.envs.toy:HybridToyReach",
             max_episode_steps=50,
         )
 

@@ -1,6 +1,6 @@
 """What the object library holds: categories, splits, sources, sizes, looks and physics ranges.
 
-The build (``python -m maniskill_hybrid.objects.build``) turns these recipes into meshes,
+The build (``python -m maniskill_hybrid.tools.build``) turns these recipes into meshes,
 convex decompositions and the manifest. Two kinds of recipe:
 
 - :class:`Parametric`: a trimesh shape whose dimensions are drawn per instance from the
@@ -24,7 +24,7 @@ import trimesh
 
 from . import shapes as S
 
-PARAMETRIC_SOURCE = "trimesh parametric shape (maniskill_hybrid.objects.shapes.{fn})"
+PARAMETRIC_SOURCE = "trimesh parametric shape (maniskill_hybrid.tools.shapes.{fn})"
 PARAMETRIC_LICENSE = "MIT (this project)"
 PYBULLET_SOURCE = "pybullet_data 3.2.7 (bullet3 data): {path}"
 PYBULLET_LICENSE = "zlib (bullet3 LICENSE.txt, installed as pybullet-3.2.7.dist-info/LICENSE.txt)"

@@ -16,7 +16,7 @@ from typing import Any, Literal
 import torch
 
 from hybrid_agents.algorithms.common import AlgorithmConfig
-from hybrid_agents.envs import SimBackend, Vectorization
+from hybrid_agents.envs.vector import SimBackend, Vectorization
 
 MatmulPrecision = Literal["highest", "high", "medium"]
 
@@ -54,6 +54,12 @@ class TrainConfig:
     """Run folder; default {runs_root}/{env}__{algorithm}__{seed}__{time}. An existing run folder is resumed from its last checkpoint."""
     runs_root: str = "runs"
     """Parent folder of the default run folders."""
+    demo_episodes: int = 0
+    """Scripted-expert episodes played into the replay buffer before training (robot tasks only;
+    beyond the paper)."""
+    demo_ratio: float = 0.0
+    """With --demo-episodes: the fraction of every batch drawn from the demonstrations, kept in a
+    buffer of their own (0: they are only the first rows of the replay buffer)."""
     buffer_size: int = 1_000_000
     """Replay buffer capacity in transitions."""
     batch_size: int = 256

@@ -1,6 +1,6 @@
 """Contact sheets of the object library: one tile per category, every instance in it.
 
-    python -m maniskill_hybrid.objects.sheet      # writes assets/objects/train.png, unseen.png
+    python -m maniskill_hybrid.tools.sheet        # writes assets/objects/train.png, unseen.png
 
 Rendered by SAPIEN from the same files the tasks load (visual glb as the robot's camera
 sees it), so a person can check both splits at a glance.
@@ -15,7 +15,7 @@ import sapien
 from PIL import Image, ImageDraw
 from transforms3d.quaternions import mat2quat
 
-from .catalog import ASSET_ROOT, MANIFEST, SPLITS, ObjectSpec, load_manifest
+from ..objects.catalog import ASSET_ROOT, MANIFEST, SPLITS, ObjectSpec, load_manifest
 
 TILE = (240, 180)
 """px: width, height of one category's picture."""

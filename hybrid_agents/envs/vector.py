@@ -24,8 +24,8 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from hybrid_agents import toy_envs
-from hybrid_agents.spaces import HybridActionSpec, observation_dim
+from hybrid_agents.envs import toy
+from hybrid_agents.envs.spaces import HybridActionSpec, observation_dim
 
 Vectorization = Literal["auto", "sync", "async"]
 SimBackend = Literal["auto", "physx_cpu", "physx_cuda"]
@@ -44,7 +44,7 @@ def ensure_registered(env_id: str) -> None:
     maniskill_hybrid (our robot tasks) and mani_skill.envs (ManiSkill's own) register on
     import; both are optional so the trainer also works on a machine without them.
     """
-    toy_envs.register_toy_envs()
+    toy.register_toy_envs()
     if env_id in gym.registry:
         return
     for module in ("maniskill_hybrid", "mani_skill.envs"):
@@ -160,6 +160,12 @@ class VideoRecorder(gym.Wrapper):
         return out
 
 
+def _time_limit_kwarg(env_id: str, max_episode_steps: int) -> dict[str, int]:
+    """``time_limit=N`` for envs that take it (the robot tasks put their time-out penalty on
+    that step); gym.make's ``max_episode_steps`` only sets the wrapper that truncates."""
+    return {"time_limit": max_episode_steps} if env_accepts_kwarg(env_id, "time_limit") else {}
+
+
 def make_single_env(
     env_id: str,
     env_kwargs: dict[str, Any],
@@ -176,6 +182,7 @@ def make_single_env(
     kwargs = dict(env_kwargs)
     if max_episode_steps is not None:
         kwargs["max_episode_steps"] = max_episode_steps
+        kwargs |= _time_limit_kwarg(env_id, max_episode_steps)
     if render_mode is not None:
         kwargs["render_mode"] = render_mode
     if is_maniskill_env(env_id):
@@ -187,9 +194,6 @@ def make_single_env(
         env = CPUGymWrapper(gym.make(env_id, num_envs=1, sim_backend="physx_cpu", **kwargs))
     else:
         env = gym.make(env_id, **kwargs)
-    if max_episode_steps is not None and hasattr(env.unwrapped, "max_episode_steps"):
-        # Tasks that apply a time-out penalty read their limit from this attribute.
-        env.unwrapped.max_episode_steps = max_episode_steps
     if video_dir is not None:
         env = VideoRecorder(env, video_dir, prefix=video_prefix)
     return env
@@ -429,13 +433,12 @@ def make_vector_env(
         kwargs = {"obs_mode": "state", **env_kwargs}
         if max_episode_steps is not None:
             kwargs["max_episode_steps"] = max_episode_steps
+            kwargs |= _time_limit_kwarg(env_id, max_episode_steps)
         if render_mode is not None:
             kwargs["render_mode"] = render_mode
         if not torch.cuda.is_available():
             kwargs.setdefault("render_backend", "cpu")
         env = gym.make(env_id, num_envs=num_envs, sim_backend=sim_backend, **kwargs)
-        if max_episode_steps is not None and hasattr(env.unwrapped, "max_episode_steps"):
-            env.unwrapped.max_episode_steps = max_episode_steps
         if video_dir is not None:
             from mani_skill.utils.gym_utils import find_max_episode_steps_value
             from mani_skill.utils.wrappers import RecordEpisode

@@ -29,10 +29,10 @@ from typing import Any
 import numpy as np
 import torch
 
-from hybrid_agents import episode_metrics
 from hybrid_agents.algorithms.common import Algorithm
-from hybrid_agents.envs import HybridVectorEnv
-from hybrid_agents.normalizer import RunningNormalizer
+from hybrid_agents.analysis import episode_metrics
+from hybrid_agents.envs.vector import HybridVectorEnv
+from hybrid_agents.training.normalizer import RunningNormalizer
 
 
 def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple[float, float]:

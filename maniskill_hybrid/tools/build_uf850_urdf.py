@@ -3,31 +3,33 @@
 No UF850 description installs offline, so the arm is authored here from the joint origins,
 limits, masses and link extents in UFACTORY's public xarm_ros2 description (BSD-3): primitive
 boxes and cylinders, sized to each link's extents and trimmed where neighbours would touch in
-normal poses. Run ``python -m maniskill_hybrid.robots.build_uf850_urdf`` to regenerate the
-committed file; a test checks that the committed file equals this output.
+normal poses; the joint names, speeds and torques are the arm's own
+(:mod:`maniskill_hybrid.robots.uf850`). Run ``python -m maniskill_hybrid.tools.build_uf850_urdf``
+to regenerate the committed file; a test checks that the committed file equals this output.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
-from .cup import CUP_MATERIALS, cup_xml
+from ..robots.cup import CUP_MATERIALS, cup_xml
+from ..robots.paths import urdf_path
+from ..robots.uf850 import UF850_EFFORT, UF850_JOINTS, UF850_SPEED
+from ..robots.urdf import fmt, shape_xml
 
-URDF_PATH = Path(__file__).parent / "descriptions" / "uf850" / "uf850_suction.urdf"
-SPEED_LIMIT = 3.14  # rad/s, every joint (UF850 datasheet: 180 deg/s)
+URDF_PATH = urdf_path("uf850")
 
 
 @dataclass
 class Joint:
-    name: str
+    """A joint's kinematics; its name, speed and torque limit come from the arm's module."""
+
     parent: str
     child: str
     xyz: tuple[float, float, float]
     rpy: tuple[float, float, float]
     lower: float
     upper: float
-    effort: float
 
 
 @dataclass
@@ -43,13 +45,14 @@ class Link:
 
 TWO_PI = 6.283185307179586
 JOINTS = [
-    Joint("joint1", "link_base", "link1", (0, 0, 0.364), (0, 0, 0), -TWO_PI, TWO_PI, 200),
-    Joint("joint2", "link1", "link2", (0, 0, 0), (1.5708, -1.5708, 0), -2.3038, 2.3038, 200),
-    Joint("joint3", "link2", "link3", (0.39, 0, 0), (-3.1416, 0, -1.5708), -4.2237, 0.0611, 90),
-    Joint("joint4", "link3", "link4", (0.15, 0.426, 0), (-1.5708, 0, 0), -TWO_PI, TWO_PI, 68),
-    Joint("joint5", "link4", "link5", (0, 0, 0), (-1.5708, 0, 0), -2.1642, 2.1642, 19),
-    Joint("joint6", "link5", "link6", (0, -0.09, 0), (1.5708, 0, 0), -TWO_PI, TWO_PI, 19),
+    Joint("link_base", "link1", (0, 0, 0.364), (0, 0, 0), -TWO_PI, TWO_PI),
+    Joint("link1", "link2", (0, 0, 0), (1.5708, -1.5708, 0), -2.3038, 2.3038),
+    Joint("link2", "link3", (0.39, 0, 0), (-3.1416, 0, -1.5708), -4.2237, 0.0611),
+    Joint("link3", "link4", (0.15, 0.426, 0), (-1.5708, 0, 0), -TWO_PI, TWO_PI),
+    Joint("link4", "link5", (0, 0, 0), (-1.5708, 0, 0), -2.1642, 2.1642),
+    Joint("link5", "link6", (0, -0.09, 0), (1.5708, 0, 0), -TWO_PI, TWO_PI),
 ]
+"""UF850_JOINTS in order, base to flange."""
 
 # Extents from the public description, slightly trimmed so that links two apart do not
 # overlap at rest (adjacent links never collide in PhysX articulations).
@@ -68,10 +71,6 @@ LINKS = [
 ]
 
 
-def _f(values) -> str:
-    return " ".join(f"{v:.6g}" for v in values)
-
-
 def _box_inertia(mass: float, size: tuple[float, float, float]) -> tuple[float, float, float]:
     x, y, z = size
     return (mass * (y * y + z * z) / 12, mass * (x * x + z * z) / 12, mass * (x * x + y * y) / 12)
@@ -85,38 +84,29 @@ def _link_xml(link: Link) -> str:
     parts = [
         f'  <link name="{link.name}">',
         "    <inertial>",
-        f'      <origin xyz="{_f(link.com)}" rpy="0 0 0"/>',
+        f'      <origin xyz="{fmt(link.com)}" rpy="0 0 0"/>',
         f'      <mass value="{link.mass}"/>',
         f'      <inertia ixx="{ixx:.6g}" ixy="0" ixz="0" iyy="{iyy:.6g}" iyz="0" izz="{izz:.6g}"/>',
         "    </inertial>",
     ]
-    shapes = []
     for lo_b, hi_b in link.boxes:
         centre = tuple((a + b) / 2 for a, b in zip(lo_b, hi_b))
         size = tuple(b - a for a, b in zip(lo_b, hi_b))
-        shapes.append((centre, f'<box size="{_f(size)}"/>'))
+        parts += shape_xml(centre, f'<box size="{fmt(size)}"/>', link.color)
     for radius, z0, z1 in link.cylinders:
-        shapes.append(((0, 0, (z0 + z1) / 2), f'<cylinder radius="{radius}" length="{z1 - z0:.6g}"/>'))
-    for centre, geometry in shapes:
-        for tag in ("visual", "collision"):
-            parts.append(f"    <{tag}>")
-            parts.append(f'      <origin xyz="{_f(centre)}" rpy="0 0 0"/>')
-            parts.append(f"      <geometry>{geometry}</geometry>")
-            if tag == "visual":
-                parts.append(f'      <material name="{link.color}"/>')
-            parts.append(f"    </{tag}>")
+        parts += shape_xml((0, 0, (z0 + z1) / 2), f'<cylinder radius="{radius}" length="{z1 - z0:.6g}"/>', link.color)
     parts.append("  </link>")
     return "\n".join(parts)
 
 
-def _joint_xml(joint: Joint) -> str:
+def _joint_xml(name: str, joint: Joint, effort: float, speed: float) -> str:
     return "\n".join([
-        f'  <joint name="{joint.name}" type="revolute">',
+        f'  <joint name="{name}" type="revolute">',
         f'    <parent link="{joint.parent}"/>',
         f'    <child link="{joint.child}"/>',
-        f'    <origin xyz="{_f(joint.xyz)}" rpy="{_f(joint.rpy)}"/>',
+        f'    <origin xyz="{fmt(joint.xyz)}" rpy="{fmt(joint.rpy)}"/>',
         '    <axis xyz="0 0 1"/>',
-        f'    <limit lower="{joint.lower}" upper="{joint.upper}" effort="{joint.effort}" velocity="{SPEED_LIMIT}"/>',
+        f'    <limit lower="{joint.lower}" upper="{joint.upper}" effort="{effort}" velocity="{speed}"/>',
         "  </joint>",
     ])
 
@@ -128,9 +118,10 @@ def build_urdf() -> str:
         '  <material name="grey"><color rgba="0.55 0.56 0.58 1"/></material>',
         CUP_MATERIALS,
     ])
-    body = [_link_xml(link) for link in LINKS] + [_joint_xml(joint) for joint in JOINTS]
+    joints = zip(UF850_JOINTS, JOINTS, UF850_EFFORT, UF850_SPEED, strict=True)
+    body = [_link_xml(link) for link in LINKS] + [_joint_xml(*joint) for joint in joints]
     return "\n".join(['<?xml version="1.0"?>',
-                      "<!-- Generated by maniskill_hybrid/robots/build_uf850_urdf.py; do not edit. -->",
+                      "<!-- Generated by maniskill_hybrid/tools/build_uf850_urdf.py; do not edit. -->",
                       "<!-- Kinematics from UFACTORY's public xarm_ros2 description (BSD-3). -->",
                       '<robot name="uf850_suction">', materials, *body, cup_xml("link6"), "</robot>", ""])
 

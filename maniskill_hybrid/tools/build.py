@@ -1,7 +1,7 @@
 """Build the object library from installed sources: meshes, coacd parts, manifest, contact sheets.
 
-    python -m maniskill_hybrid.objects.build            # everything, seed 0
-    python -m maniskill_hybrid.objects.build --only mug torus   # rebuild two categories
+    python -m maniskill_hybrid.tools.build            # everything, seed 0
+    python -m maniskill_hybrid.tools.build --only mug torus   # rebuild two categories
 
 Needs the ``assets`` extra (coacd 1.0.14, pybullet 3.2.7 for pybullet_data). Deterministic
 for a seed: every recipe draws from its own generator (seed, category), coacd is seeded, and
@@ -35,7 +35,7 @@ from PIL import Image
 from tqdm import tqdm
 from trimesh.visual.material import PBRMaterial
 
-from .catalog import ASSET_ROOT, MAX_OBJECT_MASS, MAX_SIZE, MIN_SIZE, SPLITS
+from ..objects.catalog import ASSET_ROOT, MAX_OBJECT_MASS, MAX_SIZE, MIN_SIZE, SPLITS
 from .recipes import (
     DENSITY_HOLLOW,
     MIN_MASS,
@@ -709,7 +709,7 @@ def build(args: Args) -> dict:
     entries.sort(key=lambda e: (order.get(e["category"], len(order)), int(e["name"].rsplit("_", 1)[1])))
     manifest = {
         "format": 1,
-        "generator": "python -m maniskill_hybrid.objects.build",
+        "generator": "python -m maniskill_hybrid.tools.build",
         "seed": args.seed,
         "versions": {pkg: metadata.version(pkg) for pkg in ("coacd", "trimesh", "pybullet")},
         "splits": {s: sorted({e["category"] for e in entries if e["split"] == s}) for s in SPLITS},

@@ -1,0 +1,2 @@
+"""Reading runs: the estimation-bias theory, plots of a run, and episode summaries (stage
+funnel, reward terms, success per category)."""
