@@ -1,6 +1,8 @@
 """Learning benchmark for the multi-stage tasks: Hybrid TD3 on Pick, Move or Put, several seeds.
 
     python benchmarks/multistage.py --env-id HybridPick-v1 --seeds 1 2 --total-env-steps 500000
+    python benchmarks/multistage.py --env-id HybridPick-v1 --seeds 1 2 --total-env-steps 100000 \
+        --eval-interval 10000 --demo-episodes 20 --demo-ratio 0.1 --out runs/bench_pick_demos
 
 Each seed is one ordinary training run folder under ``--out`` (``seed{N}``), trained with the
 trainer's defaults plus the flags below, evaluated every ``--eval-interval`` env steps over
@@ -37,6 +39,10 @@ class Args:
     eval_episodes: int = 20
     final_trials: int = 100
     """Trials of the final evaluation on each split (the paper reports 100)."""
+    demo_episodes: int = 0
+    """Scripted-expert episodes in the replay buffer before training (trainer's --demo-episodes)."""
+    demo_ratio: float = 0.0
+    """Fraction of every batch drawn from the demonstrations (trainer's --demo-ratio)."""
     jobs: int = 2
     """Seeds trained in parallel (processes, one torch thread each)."""
     train_args: tuple[str, ...] = field(default_factory=tuple)
@@ -50,6 +56,7 @@ def train_config(args: Args, seed: int) -> TrainConfig:
         total_env_steps=args.total_env_steps, run_dir=str(args.out / f"seed{seed}"),
         eval_interval=args.eval_interval, eval_episodes=args.eval_episodes,
         checkpoint_interval=args.eval_interval, progress_bar=False, torch_threads=1,
+        demo_episodes=args.demo_episodes, demo_ratio=args.demo_ratio,
     )  # fmt: skip
     if not args.train_args:
         return base
