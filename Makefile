@@ -35,11 +35,13 @@ system:
 demo: setup
 	$(BIN)/python -m hybrid_agents.demo
 
-test: setup
+test: setup lint
 	$(BIN)/python -m pytest
 
+# One style over the whole tree: lint and formatting are checked by `make test` (and so by CI).
 lint: setup
-	$(BIN)/ruff check maniskill_hybrid hybrid_agents tests benchmarks
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 
 bench: setup
 	$(BIN)/python benchmarks/env_throughput.py

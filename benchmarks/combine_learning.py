@@ -60,7 +60,9 @@ def load(args: Args) -> dict[str, dict[int, dict[int, float]]]:
             for row in csv.DictReader(f):
                 if row["algorithm"] == algorithm:
                     seed = int(row["seed"])
-                    curves[label].setdefault(seed, {})[int(row["env_steps"])] = float(row["success_rate"])
+                    curves[label].setdefault(seed, {})[int(row["env_steps"])] = float(
+                        row["success_rate"]
+                    )
     return curves
 
 
@@ -83,7 +85,11 @@ def main(args: Args) -> None:
             for s in steps:
                 values = [c[s] for c in seeds.values() if s in c]
                 if values:
-                    sem = float(np.std(values, ddof=1) / np.sqrt(len(values))) if len(values) > 1 else float("nan")
+                    sem = (
+                        float(np.std(values, ddof=1) / np.sqrt(len(values)))
+                        if len(values) > 1
+                        else float("nan")
+                    )
                     table[label][s] = (float(np.mean(values)), sem, len(values))
                     writer.writerow([label, s, table[label][s][0], sem, len(values)])
             xs = [s for s in steps if s in table[label]]
@@ -92,13 +98,26 @@ def main(args: Args) -> None:
             line = ax.plot(xs, mean, marker="o", label=f"{label} ({len(seeds)} seeds)")[0]
             ax.fill_between(xs, mean - sem, mean + sem, color=line.get_color(), alpha=0.15)
         for s in steps:
-            cells = [f"{table[lb][s][0]:.2f} +- {table[lb][s][1]:.2f} (n={table[lb][s][2]})" if s in table[lb] else "" for lb in curves]
+            cells = [
+                f"{table[lb][s][0]:.2f} +- {table[lb][s][1]:.2f} (n={table[lb][s][2]})"
+                if s in table[lb]
+                else ""
+                for lb in curves
+            ]
             print(f"{s:>10} " + " ".join(f"{c:>34}" for c in cells))
     for label, seeds in curves.items():
-        first = {seed: next((s for s in sorted(c) if c[s] >= args.target), None) for seed, c in sorted(seeds.items())}
+        first = {
+            seed: next((s for s in sorted(c) if c[s] >= args.target), None)
+            for seed, c in sorted(seeds.items())
+        }
         print(f"{label}: first step with success >= {args.target}: {first}")
     ax.axhline(args.target, color="grey", lw=0.8, ls="--")
-    ax.set(xlabel="env steps", ylabel="mean success rate (100 trials)", ylim=(-0.02, 1.02), title=args.title)
+    ax.set(
+        xlabel="env steps",
+        ylabel="mean success rate (100 trials)",
+        ylim=(-0.02, 1.02),
+        title=args.title,
+    )
     ax.legend(loc="lower right")
     fig.tight_layout()
     fig.savefig(args.out.with_suffix(".png"), dpi=120)

@@ -31,7 +31,9 @@ class Args:
 
 def measure(env_id: str, steps: int, seed: int, **kwargs) -> tuple[float, float]:
     """(control steps/s including resets, mean reset time in ms)."""
-    env = gym.make(env_id, obs_mode="state", sim_backend="physx_cpu", render_backend="cpu", **kwargs)
+    env = gym.make(
+        env_id, obs_mode="state", sim_backend="physx_cpu", render_backend="cpu", **kwargs
+    )
     env.action_space.seed(seed)
     env.reset(seed=seed)
     for _ in range(20):  # warm-up

@@ -84,11 +84,22 @@ def run_ours(args: Args, seed: int) -> dict:
     with open(run_dir / "metrics.csv") as f:
         for row in csv.DictReader(f):
             if row["name"] in ("eval/success_rate", "eval/return"):
-                curve.setdefault(int(row["step"]), {})[row["name"].split("/")[1]] = float(row["value"])
+                curve.setdefault(int(row["step"]), {})[row["name"].split("/")[1]] = float(
+                    row["value"]
+                )
             elif row["name"] == "time/eval_seconds":
                 eval_s += float(row["value"])
-    points = [(step, v.get("success_rate", math.nan), v.get("return", math.nan)) for step, v in sorted(curve.items())]
-    return {"algorithm": "hybrid_td3", "seed": seed, "wall_s": wall, "eval_s": eval_s, "curve": points}
+    points = [
+        (step, v.get("success_rate", math.nan), v.get("return", math.nan))
+        for step, v in sorted(curve.items())
+    ]
+    return {
+        "algorithm": "hybrid_td3",
+        "seed": seed,
+        "wall_s": wall,
+        "eval_s": eval_s,
+        "curve": points,
+    }
 
 
 # -- Stable-Baselines3 TD3 on the flat Box form ----------------------------------------------------
@@ -151,7 +162,13 @@ def run_sb3(args: Args, seed: int) -> dict:
     wall = time.time() - start
     env.close()
     eval_env.close()
-    return {"algorithm": "sb3_td3", "seed": seed, "wall_s": wall, "eval_s": eval_time[0], "curve": points}
+    return {
+        "algorithm": "sb3_td3",
+        "seed": seed,
+        "wall_s": wall,
+        "eval_s": eval_time[0],
+        "curve": points,
+    }
 
 
 def _job(payload: tuple[str, Args, int]) -> dict:
@@ -165,7 +182,10 @@ def summarize(args: Args, results: list[dict]) -> dict:
     for algo in sorted({r["algorithm"] for r in results}):
         runs = [r for r in results if r["algorithm"] == algo]
         steps = sorted({p[0] for r in runs for p in r["curve"]})
-        mean_success = {s: float(np.nanmean([p[1] for r in runs for p in r["curve"] if p[0] == s])) for s in steps}
+        mean_success = {
+            s: float(np.nanmean([p[1] for r in runs for p in r["curve"] if p[0] == s]))
+            for s in steps
+        }
         first = {}
         for r in runs:
             hit = [p[0] for p in r["curve"] if p[1] >= args.target]
@@ -174,8 +194,12 @@ def summarize(args: Args, results: list[dict]) -> dict:
             "mean_success_at_step": mean_success,
             "first_step_reaching_target": first,
             "wall_s": {r["seed"]: r["wall_s"] for r in runs},
-            "env_steps_per_wall_s": float(np.mean([args.total_env_steps / r["wall_s"] for r in runs])),
-            "training_env_steps_per_s": float(np.mean([args.total_env_steps / (r["wall_s"] - r["eval_s"]) for r in runs])),
+            "env_steps_per_wall_s": float(
+                np.mean([args.total_env_steps / r["wall_s"] for r in runs])
+            ),
+            "training_env_steps_per_s": float(
+                np.mean([args.total_env_steps / (r["wall_s"] - r["eval_s"]) for r in runs])
+            ),
             "final_success": {r["seed"]: (r["curve"][-1][1] if r["curve"] else None) for r in runs},
         }
     return summary
@@ -193,7 +217,9 @@ def plot(args: Args, results: list[dict], path: Path) -> None:
         if not runs:
             continue
         steps = sorted({p[0] for r in runs for p in r["curve"]})
-        table = np.array([[next((p[1] for p in r["curve"] if p[0] == s), np.nan) for s in steps] for r in runs])
+        table = np.array(
+            [[next((p[1] for p in r["curve"] if p[0] == s), np.nan) for s in steps] for r in runs]
+        )
         mean = np.nanmean(table, axis=0)
         ax.plot(steps, mean, color=color, label=f"{algo} (mean of {len(runs)} seeds)")
         if len(runs) > 1:
@@ -225,21 +251,38 @@ def main(args: Args) -> None:
             for step, success, ret in r["curve"]:
                 writer.writerow([r["algorithm"], r["seed"], step, success, ret])
     summary = summarize(args, results)
-    (args.out / "summary.json").write_text(json.dumps({"args": {k: str(v) for k, v in asdict(args).items()},
-                                                       "summary": summary, "total_wall_s": time.time() - start}, indent=2))
+    (args.out / "summary.json").write_text(
+        json.dumps(
+            {
+                "args": {k: str(v) for k, v in asdict(args).items()},
+                "summary": summary,
+                "total_wall_s": time.time() - start,
+            },
+            indent=2,
+        )
+    )
     plot(args, results, args.out / "learning_curve.png")
-    print(f"{args.env_id} ({args.robot}), {args.total_env_steps} env steps, seeds {list(args.seeds)}, "
-          f"{args.eval_episodes} eval trials every {args.eval_interval} steps")
+    print(
+        f"{args.env_id} ({args.robot}), {args.total_env_steps} env steps, seeds {list(args.seeds)}, "
+        f"{args.eval_episodes} eval trials every {args.eval_interval} steps"
+    )
     algos = list(summary)
     steps = sorted({s for a in algos for s in summary[a]["mean_success_at_step"]})
     print(f"{'env steps':>10} " + " ".join(f"{a:>12}" for a in algos))
     for s in steps:
-        print(f"{s:>10} " + " ".join(f"{summary[a]['mean_success_at_step'].get(s, float('nan')):>12.2f}" for a in algos))
+        print(
+            f"{s:>10} "
+            + " ".join(
+                f"{summary[a]['mean_success_at_step'].get(s, float('nan')):>12.2f}" for a in algos
+            )
+        )
     for a in algos:
-        print(f"{a}: first step with success >= {args.target}: {summary[a]['first_step_reaching_target']}; "
-              f"wall s: { {k: round(v) for k, v in summary[a]['wall_s'].items()} }; "
-              f"env steps per wall s: {summary[a]['env_steps_per_wall_s']:.1f} "
-              f"(evaluation excluded: {summary[a]['training_env_steps_per_s']:.1f})")
+        print(
+            f"{a}: first step with success >= {args.target}: {summary[a]['first_step_reaching_target']}; "
+            f"wall s: { {k: round(v) for k, v in summary[a]['wall_s'].items()} }; "
+            f"env steps per wall s: {summary[a]['env_steps_per_wall_s']:.1f} "
+            f"(evaluation excluded: {summary[a]['training_env_steps_per_s']:.1f})"
+        )
     print(f"written to {args.out}")
 
 

@@ -47,7 +47,9 @@ class DemoConfig:
 
 
 def main(demo: DemoConfig) -> dict:
-    run_dir = Path(demo.run_dir or f"runs/demo__{demo.env_id}__{demo.robot}__{time.strftime('%Y%m%d-%H%M%S')}")
+    run_dir = Path(
+        demo.run_dir or f"runs/demo__{demo.env_id}__{demo.robot}__{time.strftime('%Y%m%d-%H%M%S')}"
+    )
     started = time.time()
     config = TrainConfig(
         env_id=demo.env_id, robot=demo.robot, object_split="train", total_env_steps=demo.total_env_steps,
@@ -71,7 +73,9 @@ def main(demo: DemoConfig) -> dict:
             f"| {split} | {r['num_episodes']} | {100 * r['success_rate']:.0f}% [{100 * low:.0f}, {100 * high:.0f}] | "
             f"{r['mean_return']:.2f} | {_fmt(bias.get('estimation_bias'))} | {_fmt(bias.get('estimation_bias_bootstrapped'))} |"
         )
-    results = {split: {k: v for k, v in r.items() if k != "episodes"} for split, r in results.items()}
+    results = {
+        split: {k: v for k, v in r.items() if k != "episodes"} for split, r in results.items()
+    }
     summary = "\n".join([
         f"# Demo: Hybrid TD3 on {demo.env_id} ({demo.robot})",
         "",

@@ -127,7 +127,13 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
             else config.bias_tail_tolerance
         )
         result = evaluate_policy(
-            agent.algorithm, agent.normalizer, env, args.num_trials, args.seed, config.algo.gamma, tolerance
+            agent.algorithm,
+            agent.normalizer,
+            env,
+            args.num_trials,
+            args.seed,
+            config.algo.gamma,
+            tolerance,
         )
     finally:
         env.close()

@@ -24,7 +24,13 @@ def main(argv: list[str] | None = None) -> int:
     config = tyro.cli(TrainConfig, args=argv)
     try:
         summary = train(config)
-    except (UnknownEnvError, UnsupportedSpaceError, CheckpointError, RunFolderBusyError, ValueError) as err:
+    except (
+        UnknownEnvError,
+        UnsupportedSpaceError,
+        CheckpointError,
+        RunFolderBusyError,
+        ValueError,
+    ) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     print(json.dumps(summary, indent=2))

@@ -51,15 +51,31 @@ class ContactMonitor:
         self._links, self._obstacles = links, obstacles
         self._gpu_query = None
 
-    def read(self, held: torch.Tensor, target: torch.Tensor, stale: torch.Tensor | None = None) -> ContactFlags:
+    def read(
+        self, held: torch.Tensor, target: torch.Tensor, stale: torch.Tensor | None = None
+    ) -> ContactFlags:
         """Contact flags of the last control step; envs marked ``stale`` (reset since) read False."""
         if stale is not None and bool(stale.all()):
             none = torch.zeros(self.env.num_envs, dtype=torch.bool, device=self.device)
             return ContactFlags(none, none.clone(), none.clone(), none.clone())
-        flags = self._read_gpu(held, target) if self.env.gpu_sim_enabled else self._read_cpu(int(held[0]), int(target[0]))
+        flags = (
+            self._read_gpu(held, target)
+            if self.env.gpu_sim_enabled
+            else self._read_cpu(int(held[0]), int(target[0]))
+        )
         if stale is not None and bool(stale.any()):
             fresh = ~stale.to(self.device)
-            flags = ContactFlags(*(flag & fresh for flag in (flags.arm_table, flags.cup_table, flags.self_collision, flags.arm_object)))
+            flags = ContactFlags(
+                *(
+                    flag & fresh
+                    for flag in (
+                        flags.arm_table,
+                        flags.cup_table,
+                        flags.self_collision,
+                        flags.arm_object,
+                    )
+                )
+            )
         return flags
 
     # -- CPU ------------------------------------------------------------------------------------
@@ -92,7 +108,9 @@ class ContactMonitor:
             if k == target and link in self.cup_names:
                 continue
             arm_object = True
-        flags = torch.tensor([[arm_table], [cup_table], [self_collision], [arm_object]], device=self.device)
+        flags = torch.tensor(
+            [[arm_table], [cup_table], [self_collision], [arm_object]], device=self.device
+        )
         return ContactFlags(flags[0], flags[1], flags[2], flags[3])
 
     # -- GPU ------------------------------------------------------------------------------------
@@ -143,6 +161,8 @@ class ContactMonitor:
             elif kind == "self":
                 self_collision |= hit
             else:
-                allowed = (held == other) | ((target == other) & (self.link_names[li] in self.cup_names))
+                allowed = (held == other) | (
+                    (target == other) & (self.link_names[li] in self.cup_names)
+                )
                 arm_object |= hit & ~allowed
         return ContactFlags(arm_table, cup_table, self_collision, arm_object)

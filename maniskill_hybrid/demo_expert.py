@@ -40,8 +40,13 @@ class Args:
 
 
 def evaluate_expert(task: str, args: Args, run_dir: Path) -> dict:
-    kwargs = dict(obs_mode="state", sim_backend="physx_cpu", render_backend="cpu",
-                  robot_uids=args.robot, object_split=args.object_split)
+    kwargs = dict(
+        obs_mode="state",
+        sim_backend="physx_cpu",
+        render_backend="cpu",
+        robot_uids=args.robot,
+        object_split=args.object_split,
+    )
     env = gym.make(task, **kwargs)
     expert = ScriptedExpert(env)
     results = []
@@ -50,15 +55,21 @@ def evaluate_expert(task: str, args: Args, run_dir: Path) -> dict:
     env.close()
     if args.video:
         video_env = RecordEpisode(
-            gym.make(task, render_mode="rgb_array", **kwargs), str(run_dir / "videos"),
-            save_trajectory=False, video_fps=20, save_on_reset=False,
+            gym.make(task, render_mode="rgb_array", **kwargs),
+            str(run_dir / "videos"),
+            save_trajectory=False,
+            video_fps=20,
+            save_on_reset=False,
         )
         run_episode(video_env, ScriptedExpert(video_env), seed=0)
         video_env.flush_video(name=task)
         video_env.close()
     # An episode that neither succeeded nor failed ran out of time: count it too.
-    fails = [FAIL_REASONS[r["fail_reason"]] if r["fail_reason"] else "time_limit"
-             for r in results if not r["success"]]
+    fails = [
+        FAIL_REASONS[r["fail_reason"]] if r["fail_reason"] else "time_limit"
+        for r in results
+        if not r["success"]
+    ]
     return {
         "task": task,
         "robot": args.robot,
@@ -72,28 +83,38 @@ def evaluate_expert(task: str, args: Args, run_dir: Path) -> dict:
 
 
 def main(args: Args) -> list[dict]:
-    run_dir = args.run_dir or Path("runs") / f"expert__{args.robot}__{time.strftime('%Y%m%d-%H%M%S')}"
+    run_dir = (
+        args.run_dir or Path("runs") / f"expert__{args.robot}__{time.strftime('%Y%m%d-%H%M%S')}"
+    )
     run_dir.mkdir(parents=True, exist_ok=True)
     rows = [evaluate_expert(task, args, run_dir) for task in args.tasks]
     header = "| task | robot | split | episodes | success | mean steps | mean return |\n|---|---|---|---|---|---|---|\n"
     table = header + "".join(
         f"| {r['task']} | {r['robot']} | {r['object_split']} | {r['episodes']} | {100 * r['success_rate']:.0f}% "
-        f"| {r['mean_steps']:.1f} | {r['mean_return']:.2f} |\n" for r in rows
+        f"| {r['mean_steps']:.1f} | {r['mean_return']:.2f} |\n"
+        for r in rows
     )
     csv = "task,robot,object_split,episodes,success_rate,mean_steps,mean_return\n" + "".join(
         f"{r['task']},{r['robot']},{r['object_split']},{r['episodes']},{r['success_rate']:.4f},"
-        f"{r['mean_steps']:.2f},{r['mean_return']:.4f}\n" for r in rows
+        f"{r['mean_steps']:.2f},{r['mean_return']:.4f}\n"
+        for r in rows
     )
     atomic_write_text(run_dir / "expert_success.md", table)
     atomic_write_text(run_dir / "expert_success.csv", csv)
-    atomic_write_text(run_dir / "expert_success.json", json.dumps({"args": _jsonable(asdict(args)), "results": rows}, indent=2))
+    atomic_write_text(
+        run_dir / "expert_success.json",
+        json.dumps({"args": _jsonable(asdict(args)), "results": rows}, indent=2),
+    )
     print(table)
     print(f"results in {run_dir}")
     return rows
 
 
 def _jsonable(d: dict) -> dict:
-    return {k: (str(v) if isinstance(v, Path) else list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
+    return {
+        k: (str(v) if isinstance(v, Path) else list(v) if isinstance(v, tuple) else v)
+        for k, v in d.items()
+    }
 
 
 if __name__ == "__main__":

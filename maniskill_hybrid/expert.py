@@ -50,7 +50,9 @@ class ScriptedExpert:
     def __init__(self, env, gains: ExpertGains | None = None):
         base = env.unwrapped
         if not isinstance(base, HybridTaskEnv):
-            raise ValueError(f"ScriptedExpert needs a maniskill_hybrid task, got {type(base).__name__}")
+            raise ValueError(
+                f"ScriptedExpert needs a maniskill_hybrid task, got {type(base).__name__}"
+            )
         if base.num_envs != 1 or base.gpu_sim_enabled:
             raise ValueError("ScriptedExpert runs one env on physx_cpu")
         self.env = base
@@ -81,14 +83,20 @@ class ScriptedExpert:
         k = int(target[0])
         # The grasp point is chosen once per episode (in the object's frame) and again only if
         # the object is turned over: the choice looks at the whole surface (~30 ms).
-        if self._grasp is None or self._grasp[0] != k or float(self._grasp[2] @ rotation[:, 2]) < 0.94:
+        if (
+            self._grasp is None
+            or self._grasp[0] != k
+            or float(self._grasp[2] @ rotation[:, 2]) < 0.94
+        ):
             points, normals = env.pool.surface_of(target, torch.as_tensor(raw)[None], normals=True)
             grasp = _grasp_point(points[0].numpy(), normals[0].numpy(), raw[:2])
             self._grasp = (k, rotation.T @ (grasp - raw[:3]), rotation[:, 2].copy())
         return raw, rotation @ self._grasp[1] + raw[:3]
 
     # -- control --------------------------------------------------------------------------------
-    def _joint_velocity(self, tip: np.ndarray, axis: np.ndarray, goal: np.ndarray, max_speed: float) -> np.ndarray:
+    def _joint_velocity(
+        self, tip: np.ndarray, axis: np.ndarray, goal: np.ndarray, max_speed: float
+    ) -> np.ndarray:
         g = self.gains
         q = self.env.agent.robot.get_qpos()[0].numpy().astype(np.float64)
         self.model.compute_full_jacobian(q)
@@ -140,7 +148,9 @@ class ScriptedExpert:
             if self.plan.carry == "direct":
                 waypoint = goal + offset
             else:
-                waypoint = np.array([goal[0] + offset[0], goal[1] + offset[1], max(tip[2], goal[2] + offset[2])])
+                waypoint = np.array(
+                    [goal[0] + offset[0], goal[1] + offset[1], max(tip[2], goal[2] + offset[2])]
+                )
                 if np.linalg.norm(waypoint[:2] - tip[:2]) < g.waypoint_tolerance:
                     self.phase = "lower"
         if self.phase == "lower":
@@ -149,7 +159,9 @@ class ScriptedExpert:
                 waypoint = goal + offset
             else:  # bring the object's bottom a few millimetres above the table, then let go
                 half_z = float(env.pool.half_extents[0, env.pool.chosen[0, 0], 2])
-                waypoint = np.array([goal[0] + offset[0], goal[1] + offset[1], half_z + 0.004 + offset[2]])
+                waypoint = np.array(
+                    [goal[0] + offset[0], goal[1] + offset[1], half_z + 0.004 + offset[2]]
+                )
                 if obj[2] - half_z < 0.008:
                     self.phase = "retreat"
                     self._release_height = tip[2]

@@ -60,9 +60,13 @@ class RewardWeights:
         if isinstance(value, dict):
             unknown = set(value) - set(asdict(cls()))
             if unknown:
-                raise ValueError(f"Unknown reward weight(s) {sorted(unknown)}; allowed: {sorted(asdict(cls()))}")
+                raise ValueError(
+                    f"Unknown reward weight(s) {sorted(unknown)}; allowed: {sorted(asdict(cls()))}"
+                )
             return cls(**value)
-        raise ValueError(f"reward_weights must be a RewardWeights or a dict, got {type(value).__name__}")
+        raise ValueError(
+            f"reward_weights must be a RewardWeights or a dict, got {type(value).__name__}"
+        )
 
 
 def closeness(distance: torch.Tensor, far: float = 0.3, near: float = 0.04) -> torch.Tensor:
@@ -72,11 +76,15 @@ def closeness(distance: torch.Tensor, far: float = 0.3, near: float = 0.04) -> t
 
 def signed_weights(w: RewardWeights) -> torch.Tensor:
     """[9 + 1] weights of (stage terms, penalty terms, success), signs included, over scale."""
-    values = [getattr(w, k) for k in STAGE_TERMS] + [-getattr(w, k) for k in PENALTY_TERMS] + [w.success]
+    values = (
+        [getattr(w, k) for k in STAGE_TERMS] + [-getattr(w, k) for k in PENALTY_TERMS] + [w.success]
+    )
     return torch.tensor(values, dtype=torch.float32) / w.scale
 
 
-def combine(terms: dict[str, torch.Tensor], success: torch.Tensor, w: RewardWeights | torch.Tensor) -> torch.Tensor:
+def combine(
+    terms: dict[str, torch.Tensor], success: torch.Tensor, w: RewardWeights | torch.Tensor
+) -> torch.Tensor:
     """Weighted sum of the terms in ``info`` units: the dense reward (one matrix product)."""
     weights = signed_weights(w) if isinstance(w, RewardWeights) else w
     columns = [terms[k] for k in STAGE_TERMS + PENALTY_TERMS] + [success.float()]

@@ -25,10 +25,12 @@ JOINT_KEY, SUCTION_KEY = "joint_vel", "suction"
 
 
 def hybrid_space(dof: int) -> spaces.Dict:
-    return spaces.Dict({
-        JOINT_KEY: spaces.Box(-1.0, 1.0, (dof,), dtype=np.float32),
-        SUCTION_KEY: spaces.Discrete(2),
-    })
+    return spaces.Dict(
+        {
+            JOINT_KEY: spaces.Box(-1.0, 1.0, (dof,), dtype=np.float32),
+            SUCTION_KEY: spaces.Discrete(2),
+        }
+    )
 
 
 def flat_space(dof: int) -> spaces.Box:
@@ -74,7 +76,9 @@ def _numeric(x, name: str):
 
 
 def _finite(x) -> bool:
-    return bool(torch.isfinite(x).all()) if isinstance(x, torch.Tensor) else bool(np.isfinite(x).all())
+    return (
+        bool(torch.isfinite(x).all()) if isinstance(x, torch.Tensor) else bool(np.isfinite(x).all())
+    )
 
 
 def _tensor(x, device) -> torch.Tensor:
@@ -103,9 +107,13 @@ def parse_action(action, dof: int, num_envs: int, device) -> ParsedAction:
         if suction.ndim == 0 or tuple(suction.shape) == (num_envs, 1):
             suction = suction.reshape(-1)
         if tuple(suction.shape) != (num_envs,):
-            raise ValueError(f"Action '{SUCTION_KEY}' has shape {tuple(suction.shape)}; expected ({num_envs},)")
+            raise ValueError(
+                f"Action '{SUCTION_KEY}' has shape {tuple(suction.shape)}; expected ({num_envs},)"
+            )
         if not bool(((suction == 0) | (suction == 1)).all()):
-            raise ValueError(f"Action '{SUCTION_KEY}' must be 0 (off) or 1 (on), got {suction.tolist()}")
+            raise ValueError(
+                f"Action '{SUCTION_KEY}' must be 0 (off) or 1 (on), got {suction.tolist()}"
+            )
         if not _finite(joint):
             raise ValueError(f"Action '{JOINT_KEY}' contains NaN or inf: {joint.tolist()}")
         suction_f = _tensor(suction, device)

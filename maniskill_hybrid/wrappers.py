@@ -22,7 +22,9 @@ class FlatActionView(gym.Wrapper):
     def __init__(self, env: gym.Env):
         super().__init__(env)
         base = env.unwrapped
-        self.single_action_space, self.action_space = action_spaces(base.agent.dof, base.num_envs, "box")
+        self.single_action_space, self.action_space = action_spaces(
+            base.agent.dof, base.num_envs, "box"
+        )
 
 
 class RecordEpisode(ManiSkillRecordEpisode):

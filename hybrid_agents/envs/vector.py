@@ -306,7 +306,9 @@ class HybridVectorEnv:
             if part is not None:
                 values, mask = part
                 valid = rows & (np.asarray(mask, dtype=bool) if mask is not None else True)
-                out = np.where(valid, np.asarray(values, dtype=np.float64).reshape(self.num_envs), out)
+                out = np.where(
+                    valid, np.asarray(values, dtype=np.float64).reshape(self.num_envs), out
+                )
         return out
 
     def step(self, a_d: torch.Tensor, a_c: torch.Tensor) -> VectorStep:

@@ -22,7 +22,9 @@ class Agent:
     normalizer: RunningNormalizer
 
     @torch.no_grad()
-    def act(self, obs: torch.Tensor, deterministic: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+    def act(
+        self, obs: torch.Tensor, deterministic: bool = False
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         return self.algorithm.act(self.normalizer.normalize(obs), deterministic=deterministic)
 
 
@@ -30,7 +32,9 @@ def build_agent(
     config: TrainConfig, obs_dim: int, spec: HybridActionSpec, device: torch.device | str, seed: int
 ) -> Agent:
     """A fresh agent for ``config.algorithm`` with ``config.algo`` hyperparameters."""
-    algorithm = get_algorithm(config.algorithm)(obs_dim, spec, config.algo, torch.device(device), seed)
+    algorithm = get_algorithm(config.algorithm)(
+        obs_dim, spec, config.algo, torch.device(device), seed
+    )
     normalizer = RunningNormalizer(
         obs_dim, clip=config.obs_clip, std_floor=config.obs_std_floor, device=device
     )
@@ -43,14 +47,22 @@ def load_agent_state(agent: Agent, checkpoint: dict[str, Any]) -> None:
         agent.algorithm.load_state_dict(checkpoint["algorithm_state"])
         agent.normalizer.load_state_dict(checkpoint["normalizer"])
     except (RuntimeError, KeyError, ValueError) as err:  # e.g. other --algo.hidden-sizes
-        raise CheckpointError(f"{checkpoint['path']} does not fit the requested networks: {err}") from None
+        raise CheckpointError(
+            f"{checkpoint['path']} does not fit the requested networks: {err}"
+        ) from None
 
 
 def restore_agent(
-    checkpoint: dict[str, Any], obs_dim: int, spec: HybridActionSpec, device: torch.device | str, seed: int
+    checkpoint: dict[str, Any],
+    obs_dim: int,
+    spec: HybridActionSpec,
+    device: torch.device | str,
+    seed: int,
 ) -> Agent:
     """The agent a checkpoint holds, for an env with these spaces (checked first)."""
-    check_compatible(checkpoint, checkpoint["algorithm"], {"obs_dim": obs_dim, "action": spec.describe()})
+    check_compatible(
+        checkpoint, checkpoint["algorithm"], {"obs_dim": obs_dim, "action": spec.describe()}
+    )
     config = TrainConfig.from_dict(checkpoint["config"])
     agent = build_agent(config, obs_dim, spec, device, seed)
     load_agent_state(agent, checkpoint)

@@ -46,9 +46,16 @@ def collect_demonstrations(
         from maniskill_hybrid.expert import ScriptedExpert
         from maniskill_hybrid.tasks.base import HybridTaskEnv
     except ImportError as err:  # pragma: no cover - maniskill_hybrid is a dependency here
-        raise ValueError(f"--demo-episodes needs maniskill_hybrid's scripted expert: {err}") from None
+        raise ValueError(
+            f"--demo-episodes needs maniskill_hybrid's scripted expert: {err}"
+        ) from None
     env = make_vector_env(
-        env_id, 1, env_kwargs, device="cpu", sim_backend="physx_cpu", max_episode_steps=max_episode_steps
+        env_id,
+        1,
+        env_kwargs,
+        device="cpu",
+        sim_backend="physx_cpu",
+        max_episode_steps=max_episode_steps,
     )
     try:
         base = env.env._env.unwrapped if env.backend == "maniskill" else None

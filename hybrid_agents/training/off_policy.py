@@ -113,7 +113,12 @@ class _Run:
     spaces: dict[str, Any]
     checkpoint: dict[str, Any] | None
     counters: dict[str, Any] = field(
-        default_factory=lambda: {"env_steps": 0, "episodes": 0, "updates": 0, "best_score": -math.inf}
+        default_factory=lambda: {
+            "env_steps": 0,
+            "episodes": 0,
+            "updates": 0,
+            "best_score": -math.inf,
+        }
     )
     min_buffer: int = 0
     demos: ReplayBuffer | None = None
@@ -137,7 +142,11 @@ def _open_run(config: TrainConfig) -> _Run:
     validate_train_config(config)
     device = resolve_device(config.device)
     env_kwargs = build_env_kwargs(config.robot, config.object_split, config.env_kwargs)
-    run_dir = Path(config.run_dir) if config.run_dir else Path(config.runs_root) / default_run_name(config)
+    run_dir = (
+        Path(config.run_dir)
+        if config.run_dir
+        else Path(config.runs_root) / default_run_name(config)
+    )
     last = run_dir / "checkpoints" / LAST_CHECKPOINT
     # Loaded on the CPU: RNG states must stay there; load_state_dict moves the rest.
     checkpoint = load_checkpoint(last, "cpu") if last.exists() else None
@@ -221,9 +230,15 @@ def _add_demonstrations(run: _Run) -> None:
         return
     buffers = [run.buffer]
     if config.demo_ratio > 0:
-        run.demos = ReplayBuffer(config.demo_episodes * 200, run.envs.obs_dim, run.envs.spec.continuous_dim, run.device)
+        run.demos = ReplayBuffer(
+            config.demo_episodes * 200, run.envs.obs_dim, run.envs.spec.continuous_dim, run.device
+        )
         buffers = [run.demos]
-    observe = run.agent.normalizer.update if config.normalize_observations and run.checkpoint is None else None
+    observe = (
+        run.agent.normalizer.update
+        if config.normalize_observations and run.checkpoint is None
+        else None
+    )
     stats = collect_demonstrations(
         config.env_id, build_env_kwargs(config.robot, config.object_split, config.env_kwargs),
         config.demo_episodes, config.seed, buffers, config.max_episode_steps, observe,
@@ -232,7 +247,10 @@ def _add_demonstrations(run: _Run) -> None:
         f"Demonstrations: {stats.episodes} scripted-expert episodes, {stats.transitions} transitions, "
         f"success {stats.success_rate:.0%}"
     )
-    run.logger.log(run.counters["env_steps"], {"demos/success_rate": stats.success_rate, "demos/transitions": stats.transitions})
+    run.logger.log(
+        run.counters["env_steps"],
+        {"demos/success_rate": stats.success_rate, "demos/transitions": stats.transitions},
+    )
 
 
 def _start_logging(run: _Run) -> None:
@@ -242,7 +260,9 @@ def _start_logging(run: _Run) -> None:
     name = f"config_resume_{run.counters['env_steps']}.json" if resumed else "config.json"
     atomic_write_text(run.run_dir / name, json.dumps(config.to_dict(), indent=2) + "\n")
     # Rows after the restored step go (they belong to the part of the run that was lost).
-    run.logger = MetricLogger(run.run_dir, tensorboard=config.tensorboard, resume_step=run.counters["env_steps"])
+    run.logger = MetricLogger(
+        run.run_dir, tensorboard=config.tensorboard, resume_step=run.counters["env_steps"]
+    )
     if not resumed:
         run.logger.log_text("config", "```\n" + json.dumps(config.to_dict(), indent=2) + "\n```")
 
@@ -342,7 +362,9 @@ def _exploration_action(run: _Run, obs: torch.Tensor) -> tuple[torch.Tensor, tor
         return run.agent.algorithm.act(run.agent.normalizer.normalize(obs))
     n = envs.num_envs
     a_d = torch.randint(envs.spec.num_modes, (n,), generator=run.sampler, device=device)
-    a_c = torch.rand((n, envs.spec.continuous_dim), generator=run.sampler, device=device) * 2.0 - 1.0
+    a_c = (
+        torch.rand((n, envs.spec.continuous_dim), generator=run.sampler, device=device) * 2.0 - 1.0
+    )
     return a_d, a_c
 
 
@@ -381,7 +403,9 @@ def _loop(run: _Run) -> None:
         if counters["env_steps"] >= config.learning_starts and len(run.buffer) >= run.min_buffer:
             update_debt += envs.num_envs * config.replay_ratio
             while update_debt >= 1.0:
-                raw = mixed_batch(run.buffer, run.demos, config.batch_size, config.demo_ratio, run.sampler)
+                raw = mixed_batch(
+                    run.buffer, run.demos, config.batch_size, config.demo_ratio, run.sampler
+                )
                 batch = _normalized(raw, agent)
                 for name, value in agent.algorithm.update(batch).items():
                     window.losses.setdefault(name, []).append(value)
@@ -394,7 +418,10 @@ def _loop(run: _Run) -> None:
         if _crossed(before, counters["env_steps"], config.log_interval):
             _log_window(run, window)
             window = _Window()
-        if _crossed(before, counters["env_steps"], config.eval_interval) and counters["env_steps"] < config.total_env_steps:
+        if (
+            _crossed(before, counters["env_steps"], config.eval_interval)
+            and counters["env_steps"] < config.total_env_steps
+        ):
             run.last_eval = _evaluate(run)
         if _crossed(before, counters["env_steps"], config.checkpoint_interval):
             _save(run, run.checkpoint_dir / LAST_CHECKPOINT)
@@ -421,7 +448,9 @@ def _progress_bar(config: TrainConfig, initial: int):
     )  # fmt: skip
 
 
-def _show_progress(progress, num_envs: int, counters: dict, episodes: list, recent_success: deque) -> None:
+def _show_progress(
+    progress, num_envs: int, counters: dict, episodes: list, recent_success: deque
+) -> None:
     progress.update(num_envs)
     if episodes:
         postfix = {"episodes": counters["episodes"], "return": f"{episodes[-1].episode_return:.2f}"}

@@ -152,7 +152,10 @@ class EvaluationResult:
         return episode_metrics.funnel(self.episodes)
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self) | {"success_by_category": self.success_by_category, "funnel": self.funnel}
+        return asdict(self) | {
+            "success_by_category": self.success_by_category,
+            "funnel": self.funnel,
+        }
 
 
 @torch.no_grad()

@@ -10,9 +10,21 @@ from typing import Any
 from hybrid_agents.training.config import TrainConfig
 
 
-def _interval(name: str, value: Any, low: float, high: float, low_open: bool = False, high_open: bool = False, integer: bool = False) -> str | None:
+def _interval(
+    name: str,
+    value: Any,
+    low: float,
+    high: float,
+    low_open: bool = False,
+    high_open: bool = False,
+    integer: bool = False,
+) -> str | None:
     kind = "an integer" if integer else "a number"
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or (integer and not isinstance(value, int)):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float))
+        or (integer and not isinstance(value, int))
+    ):
         return f"--{name} must be {kind}, got {value!r}"
     if math.isnan(value):
         return f"--{name} must be {kind}, got nan"
@@ -61,8 +73,12 @@ def validate_train_config(config: TrainConfig) -> None:
     if config.torch_threads is not None:
         checks.append(("torch-threads", config.torch_threads, 1, inf, False, False, True))
     errors = [e for e in (_interval(*c) for c in checks) if e]
-    if not a.hidden_sizes or any(isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in a.hidden_sizes):
-        errors.append(f"--algo.hidden-sizes must be one or more positive integers, got {a.hidden_sizes!r}")
+    if not a.hidden_sizes or any(
+        isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in a.hidden_sizes
+    ):
+        errors.append(
+            f"--algo.hidden-sizes must be one or more positive integers, got {a.hidden_sizes!r}"
+        )
     if config.demo_ratio > 0 and config.demo_episodes == 0:
         errors.append(f"--demo-ratio {config.demo_ratio!r} needs --demo-episodes > 0")
     if errors:

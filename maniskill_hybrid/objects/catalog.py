@@ -32,7 +32,15 @@ MIN_SIZE, MAX_SIZE = 0.03, 0.15
 SURFACE_POINTS = 2048
 ASSET_ROOT = Path(__file__).resolve().parent.parent / "assets" / "objects"
 MANIFEST = ASSET_ROOT / "manifest.json"
-REQUIRED_FIELDS = ("name", "category", "split", "visual", "collision", "mass_range", "friction_range")
+REQUIRED_FIELDS = (
+    "name",
+    "category",
+    "split",
+    "visual",
+    "collision",
+    "mass_range",
+    "friction_range",
+)
 
 
 class AssetError(RuntimeError):
@@ -70,9 +78,13 @@ class ObjectSpec:
 
     def __post_init__(self):
         if self.split not in SPLITS:
-            raise ValueError(f"Object {self.name!r}: unknown split {self.split!r}; allowed: {SPLITS}")
+            raise ValueError(
+                f"Object {self.name!r}: unknown split {self.split!r}; allowed: {SPLITS}"
+            )
         if not (0 < self.mass_range[0] <= self.mass_range[1] <= MAX_OBJECT_MASS):
-            raise ValueError(f"Object {self.name!r}: mass range {self.mass_range} outside (0, {MAX_OBJECT_MASS}] kg")
+            raise ValueError(
+                f"Object {self.name!r}: mass range {self.mass_range} outside (0, {MAX_OBJECT_MASS}] kg"
+            )
         if not (0 < self.friction_range[0] <= self.friction_range[1]):
             raise ValueError(f"Object {self.name!r}: bad friction range {self.friction_range}")
 
@@ -100,20 +112,30 @@ class ObjectSpec:
     def half_extents(self) -> np.ndarray:
         return np.asarray(self.mesh().extents, dtype=np.float32) / 2
 
-    def surface_sample(self, count: int = SURFACE_POINTS, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    def surface_sample(
+        self, count: int = SURFACE_POINTS, seed: int = 0
+    ) -> tuple[np.ndarray, np.ndarray]:
         """``count`` surface points and their outward unit normals, both [count, 3] float32."""
         return _surface_sample(self, count, seed)
 
     # -- building ---------------------------------------------------------------------------
-    def add_shapes(self, builder, material: sapien.physx.PhysxMaterial, density: float = 500.0) -> None:
+    def add_shapes(
+        self, builder, material: sapien.physx.PhysxMaterial, density: float = 500.0
+    ) -> None:
         """Add the convex parts (as they are on disk) and the visual mesh to an actor builder."""
         scale = list(self.scale)
         builder.add_multiple_convex_collisions_from_file(
-            str(self.collision_path), scale=scale, material=material, density=density, decomposition="none"
+            str(self.collision_path),
+            scale=scale,
+            material=material,
+            density=density,
+            decomposition="none",
         )
         render = None
         if not self.visual_has_material:
-            render = sapien.render.RenderMaterial(base_color=list(self.color), roughness=0.6, metallic=0.0)
+            render = sapien.render.RenderMaterial(
+                base_color=list(self.color), roughness=0.6, metallic=0.0
+            )
         builder.add_visual_from_file(str(self.visual_path), scale=scale, material=render)
 
     def check_built(self, body) -> None:
@@ -124,7 +146,9 @@ class ObjectSpec:
         """
         count = len(body.get_collision_shapes())
         if count == 0:
-            raise AssetError(f"Object {self.name!r} built with no collision shapes from {self.collision_path}")
+            raise AssetError(
+                f"Object {self.name!r} built with no collision shapes from {self.collision_path}"
+            )
         if self.n_parts is not None and count != self.n_parts:
             raise AssetError(
                 f"Object {self.name!r}: {self.collision_path} gave {count} convex shapes, the manifest says {self.n_parts}"
@@ -184,7 +208,9 @@ def load_manifest(path: Path = MANIFEST) -> list[ObjectSpec]:
     for i, entry in enumerate(data["objects"]):
         missing = [key for key in REQUIRED_FIELDS if key not in entry]
         if missing:
-            raise AssetError(f"Object manifest {path}: entry {i} ({entry.get('name', '?')}) lacks {missing}")
+            raise AssetError(
+                f"Object manifest {path}: entry {i} ({entry.get('name', '?')}) lacks {missing}"
+            )
         if entry["name"] in names:
             raise AssetError(f"Object manifest {path}: duplicate object name {entry['name']!r}")
         names.add(entry["name"])

@@ -34,7 +34,9 @@ PARK_COLUMNS = 10
 def park_xy(k: int) -> tuple[float, float]:
     """The parking spot of pool slot ``k``: a grid of ``PARK_COLUMNS`` columns (objects are at
     most 0.15 m across, so neighbours never touch)."""
-    return PARK_ORIGIN[0] + PARK_SPACING * (k % PARK_COLUMNS), PARK_ORIGIN[1] + PARK_SPACING * (k // PARK_COLUMNS)
+    return PARK_ORIGIN[0] + PARK_SPACING * (k % PARK_COLUMNS), PARK_ORIGIN[1] + PARK_SPACING * (
+        k // PARK_COLUMNS
+    )
 
 
 def take(per_object: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
@@ -51,7 +53,9 @@ def take(per_object: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
 class ObjectPool:
     """Objects of one split, dealt per episode; all per-env data are batched tensors."""
 
-    def __init__(self, env, specs: list[ObjectSpec], pool_size: int, num_active: int, floor_z: float):
+    def __init__(
+        self, env, specs: list[ObjectSpec], pool_size: int, num_active: int, floor_z: float
+    ):
         if num_active > pool_size:
             raise ValueError(f"num_active ({num_active}) exceeds pool_size ({pool_size})")
         self.env = env
@@ -84,7 +88,9 @@ class ObjectPool:
             for i in range(n_env):
                 spec = self.specs[self.spec_index[i, k]]
                 builder = self.scene.create_actor_builder()
-                material = sapien.physx.PhysxMaterial(*(2 * [float(np.mean(spec.friction_range))]), 0.0)
+                material = sapien.physx.PhysxMaterial(
+                    *(2 * [float(np.mean(spec.friction_range))]), 0.0
+                )
                 spec.add_shapes(builder, material)
                 builder.initial_pose = self._park_pose_np(k, spec)
                 builder.set_scene_idxs([i])
@@ -92,7 +98,11 @@ class ObjectPool:
                 body = actor._bodies[0]
                 spec.check_built(body)
                 # Mean of the range at build; resampled per episode on CPU, fixed per env on GPU.
-                mass = float(np.mean(spec.mass_range)) if not self.env.gpu_sim_enabled else float(rng[i].uniform(*spec.mass_range))
+                mass = (
+                    float(np.mean(spec.mass_range))
+                    if not self.env.gpu_sim_enabled
+                    else float(rng[i].uniform(*spec.mass_range))
+                )
                 _set_mass(body, mass)
                 base_mass[i, k] = mass
                 parts.append(actor)
@@ -167,7 +177,9 @@ class ObjectPool:
 
     def categories_of(self, slot: torch.Tensor) -> list[str]:
         """The category of pool object ``slot[i]`` of every env i."""
-        return [self.specs[self.spec_index[i, int(k)]].category for i, k in enumerate(slot.tolist())]
+        return [
+            self.specs[self.spec_index[i, int(k)]].category for i, k in enumerate(slot.tolist())
+        ]
 
     def place(self, env_idx: torch.Tensor, xy: torch.Tensor, yaw: torch.Tensor) -> None:
         """Put the chosen objects at ``xy`` [b, A, 2] with ``yaw`` [b, A]; park the others.
@@ -236,10 +248,14 @@ class ObjectPool:
     def velocity_of(self, index: torch.Tensor) -> torch.Tensor:
         """[N, 3] linear velocities of one pool object per env."""
         if self.env.num_envs == 1:
-            return torch.from_numpy(np.asarray(self.actors[int(index[0])]._bodies[0].linear_velocity, np.float32))[None]
+            return torch.from_numpy(
+                np.asarray(self.actors[int(index[0])]._bodies[0].linear_velocity, np.float32)
+            )[None]
         return take(torch.stack([a.linear_velocity for a in self.actors], dim=1), index)
 
-    def surface_of(self, index: torch.Tensor, raw_pose: torch.Tensor, normals: bool = False, rotation=None):
+    def surface_of(
+        self, index: torch.Tensor, raw_pose: torch.Tensor, normals: bool = False, rotation=None
+    ):
         """World surface points [N, P, 3] of one pool object per env (and normals if asked)."""
         rotation = quat_to_matrix(raw_pose[:, 3:]) if rotation is None else rotation
         rot_t = rotation.transpose(-1, -2)

@@ -35,7 +35,9 @@ class JointVelocityController(PDJointPosController):
         action = self._preprocess_action(action)
         self._step = 0
         self._start_qpos = self.qpos
-        self._target_qpos = torch.clamp(self._target_qpos + action, self._target_low, self._target_high)
+        self._target_qpos = torch.clamp(
+            self._target_qpos + action, self._target_low, self._target_high
+        )
         self.set_drive_targets(self._target_qpos)
 
 

@@ -28,23 +28,44 @@ def cup_xml(parent: str, xyz: Sequence[float] = (0, 0, 0), rpy: Sequence[float] 
     """Cup link fixed to ``parent`` at ``xyz``/``rpy`` (the flange, +z out) and a tip frame at its face."""
     body_r, body_l = CUP_BODY
     bellow_r, bellow_l = CUP_BELLOW
-    shapes = [((0, 0, body_l / 2), f'<cylinder radius="{body_r}" length="{body_l}"/>', "dark"),
-              ((0, 0, body_l + bellow_l / 2), f'<cylinder radius="{bellow_r}" length="{bellow_l}"/>', "black")]
-    parts = [f'  <link name="{CUP_LINK}">', "    <inertial>", f'      <origin xyz="0 0 {CUP_LENGTH / 2}"/>',
-             '      <mass value="0.1"/>', '      <inertia ixx="3e-5" ixy="0" ixz="0" iyy="3e-5" iyz="0" izz="2e-5"/>',
-             "    </inertial>"]
+    shapes = [
+        ((0, 0, body_l / 2), f'<cylinder radius="{body_r}" length="{body_l}"/>', "dark"),
+        (
+            (0, 0, body_l + bellow_l / 2),
+            f'<cylinder radius="{bellow_r}" length="{bellow_l}"/>',
+            "black",
+        ),
+    ]
+    parts = [
+        f'  <link name="{CUP_LINK}">',
+        "    <inertial>",
+        f'      <origin xyz="0 0 {CUP_LENGTH / 2}"/>',
+        '      <mass value="0.1"/>',
+        '      <inertia ixx="3e-5" ixy="0" ixz="0" iyy="3e-5" iyz="0" izz="2e-5"/>',
+        "    </inertial>",
+    ]
     for centre, geometry, color in shapes:
         parts += shape_xml(centre, geometry, color)
     parts.append("  </link>")
-    parts += [f'  <joint name="{CUP_LINK}_joint" type="fixed">', f'    <parent link="{parent}"/>',
-              f'    <child link="{CUP_LINK}"/>', f'    <origin xyz="{fmt(xyz)}" rpy="{fmt(rpy)}"/>', "  </joint>",
-              f'  <link name="{TIP_LINK}"/>',
-              f'  <joint name="{TIP_LINK}_joint" type="fixed">', f'    <parent link="{CUP_LINK}"/>',
-              f'    <child link="{TIP_LINK}"/>', f'    <origin xyz="0 0 {CUP_LENGTH}" rpy="0 0 0"/>', "  </joint>"]
+    parts += [
+        f'  <joint name="{CUP_LINK}_joint" type="fixed">',
+        f'    <parent link="{parent}"/>',
+        f'    <child link="{CUP_LINK}"/>',
+        f'    <origin xyz="{fmt(xyz)}" rpy="{fmt(rpy)}"/>',
+        "  </joint>",
+        f'  <link name="{TIP_LINK}"/>',
+        f'  <joint name="{TIP_LINK}_joint" type="fixed">',
+        f'    <parent link="{CUP_LINK}"/>',
+        f'    <child link="{TIP_LINK}"/>',
+        f'    <origin xyz="0 0 {CUP_LENGTH}" rpy="0 0 0"/>',
+        "  </joint>",
+    ]
     return "\n".join(parts)
 
 
 def assemble(header: str, materials: str, elements: list[ET.Element], cup: str) -> str:
     """A whole URDF: ``header``, the arm's ``materials`` and the cup's, the arm's links and
     joints, the ``cup`` (from :func:`cup_xml`) and the closing tag."""
-    return "\n".join([header, materials, CUP_MATERIALS, element_text(elements), cup, "</robot>", ""])
+    return "\n".join(
+        [header, materials, CUP_MATERIALS, element_text(elements), cup, "</robot>", ""]
+    )

@@ -45,7 +45,9 @@ class SuctionCup:
         if mode not in SUCTION_MODES:
             raise ValueError(f"Unknown suction mode {mode!r}; allowed: {SUCTION_MODES}")
         if mode == "drive" and env.gpu_sim_enabled:
-            raise ValueError("suction mode 'drive' needs physx_cpu; use 'kinematic' under GPU simulation")
+            raise ValueError(
+                "suction mode 'drive' needs physx_cpu; use 'kinematic' under GPU simulation"
+            )
         self.env, self.pool, self.mode = env, pool, mode
         self.arm, self.tip = arm, arm.tip
         self.attach_distance = attach_distance
@@ -75,7 +77,9 @@ class SuctionCup:
         self.held[env_idx] = -1
         self.released[env_idx] = False
         self.command[env_idx] = 0
-        self.grasp_pose[env_idx] = torch.tensor([0, 0, 0, 1, 0, 0, 0], dtype=torch.float32, device=self.grasp_pose.device)
+        self.grasp_pose[env_idx] = torch.tensor(
+            [0, 0, 0, 1, 0, 0, 0], dtype=torch.float32, device=self.grasp_pose.device
+        )
 
     def apply(self, on: torch.Tensor, command: torch.Tensor, candidates: torch.Tensor) -> None:
         """Act on a command before the physics of a control step.
@@ -98,7 +102,9 @@ class SuctionCup:
         tip = self.arm.tip_raw_pose()
         # Cheap pre-test on bounding spheres: most commands come far from every object.
         n, num = candidates.shape
-        poses = torch.stack([self.pool.raw_pose_of(candidates[:, a]) for a in range(num)], dim=1)  # [N, A, 7]
+        poses = torch.stack(
+            [self.pool.raw_pose_of(candidates[:, a]) for a in range(num)], dim=1
+        )  # [N, A, 7]
         radius = self._bounding_radius.gather(1, candidates)
         centre_gap = torch.linalg.norm(poses[..., :3] - tip[:, None, :3], dim=-1) - radius
         near = want[:, None] & (centre_gap <= self.attach_distance)  # [N, A]
@@ -112,7 +118,9 @@ class SuctionCup:
             points, normals = self.pool.surface_of(index, poses[:, a], normals=True)
             dist = torch.linalg.norm(points - tip[:, None, :3], dim=-1)  # [N, P]
             facing = (normals * -axis[:, None, :]).sum(-1) >= self.min_cos
-            nearest = torch.where(facing, dist, torch.full_like(dist, float("inf"))).min(dim=1).values
+            nearest = (
+                torch.where(facing, dist, torch.full_like(dist, float("inf"))).min(dim=1).values
+            )
             better = near[:, a] & (nearest < best_dist)
             best_dist = torch.where(better, nearest, best_dist)
             best = torch.where(better, index, best)
@@ -134,14 +142,19 @@ class SuctionCup:
         tip_body = self.tip._objs[env_i]
         obj_body = self.pool.actors[k]._bodies[env_i if self.env.num_envs > 1 else 0]
         g = self.grasp_pose[env_i].cpu().numpy()
-        drive = sub_scene.create_drive(tip_body, sapien.Pose(p=g[:3], q=g[3:]), obj_body, sapien.Pose())
+        drive = sub_scene.create_drive(
+            tip_body, sapien.Pose(p=g[:3], q=g[3:]), obj_body, sapien.Pose()
+        )
         for setter in (drive.set_limit_x, drive.set_limit_y, drive.set_limit_z):
             setter(0, 0)
         drive.set_limit_twist(0, 0)
         drive.set_limit_cone(0, 0)
         # The default solver iterations let a 0.6 kg load swing ~2.5 mm off the cup under
         # full-speed joint motion; 60/8 on the held body alone brings that to ~0.6 mm.
-        self._saved_iterations[env_i] = (obj_body.solver_position_iterations, obj_body.solver_velocity_iterations)
+        self._saved_iterations[env_i] = (
+            obj_body.solver_position_iterations,
+            obj_body.solver_velocity_iterations,
+        )
         obj_body.set_solver_position_iterations(HELD_POSITION_ITERATIONS)
         obj_body.set_solver_velocity_iterations(HELD_VELOCITY_ITERATIONS)
         self._drives[env_i] = (drive, obj_body)
@@ -205,14 +218,20 @@ class SuctionCup:
             "grasp_pose": self.grasp_pose.clone(),
         }
 
-    def set_state(self, state: dict[str, torch.Tensor], env_idx: torch.Tensor | None = None) -> None:
+    def set_state(
+        self, state: dict[str, torch.Tensor], env_idx: torch.Tensor | None = None
+    ) -> None:
         """Restore the suction state; drives are re-created to match on CPU."""
         if env_idx is None:
             env_idx = torch.arange(self.env.num_envs, device=self.held.device)
         for i in env_idx.tolist():
             self._remove_drive(i)
-        for key, dst in (("held", self.held), ("released", self.released), ("command", self.command),
-                         ("grasp_pose", self.grasp_pose)):
+        for key, dst in (
+            ("held", self.held),
+            ("released", self.released),
+            ("command", self.command),
+            ("grasp_pose", self.grasp_pose),
+        ):
             src = torch.as_tensor(state[key], device=dst.device)
             src = src if src.shape[0] == len(env_idx) else src[env_idx]
             dst[env_idx] = src.reshape(len(env_idx), *dst.shape[1:]).to(dst.dtype)

@@ -76,4 +76,6 @@ class SuctionArm(BaseAgent):
     def tip_axis(self) -> torch.Tensor:
         """Unit vector along which the cup points, [N, 3] (the tip frame's +z)."""
         w, x, y, z = self.tip.pose.q.unbind(-1)
-        return torch.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], dim=-1)
+        return torch.stack(
+            [2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], dim=-1
+        )

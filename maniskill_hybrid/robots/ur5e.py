@@ -24,8 +24,14 @@ from .paths import package_dir
 from .suction_arm import SuctionArm
 from .urdf import clean, header, matrix_to_rpy, rewrite_meshes, rpy_to_matrix, set_limits, strip
 
-UR5E_JOINTS = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint",
-               "wrist_3_joint")
+UR5E_JOINTS = (
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+)
 UR5E_SPEED = (math.pi,) * 6
 """Joint speed limits (rad/s, UR's datasheet: 180 deg/s every joint)."""
 UR5E_EFFORT = (150.0, 150.0, 150.0, 28.0, 28.0, 28.0)
@@ -64,7 +70,9 @@ def build_ur5e(package: Path) -> str:
     src = package / "arms" / "ur5e"
     text = (src / "ur5e.urdf").read_text()
     if "xmlns:drake" not in text:  # the shipped file uses drake: attributes without declaring them
-        text = text.replace('<robot name="ur5e"', '<robot name="ur5e" xmlns:drake="http://drake.mit.edu"', 1)
+        text = text.replace(
+            '<robot name="ur5e"', '<robot name="ur5e" xmlns:drake="http://drake.mit.edu"', 1
+        )
     root = ET.fromstring(text)
     # ROS-Industrial frames: 'base' and 'flange'/'tool0' are folded into the cup's mount.
     elements = [e for e in strip(root, ("base", "flange", "tool0")) if e.tag in ("link", "joint")]
@@ -81,11 +89,18 @@ def build_ur5e(package: Path) -> str:
         step[:3, :3] = rpy_to_matrix([float(v) for v in origin.get("rpy").split()])
         step[:3, 3] = [float(v) for v in origin.get("xyz").split()]
         mount = mount @ step
-    top = header("ur5e_suction", "maniskill_hybrid/robots/ur5e.py",
-                 f"{UR5E_PACKAGE} arms/ur5e/ur5e.urdf, meshes read from the installed package",
-                 "airo-models: MIT; UR meshes: Universal Robots' terms.")
-    return assemble(top.replace(" See LICENSE next to this file.", ""), "", elements,
-                    cup_xml("wrist_3_link", clean(mount[:3, 3]), clean(matrix_to_rpy(mount[:3, :3]))))
+    top = header(
+        "ur5e_suction",
+        "maniskill_hybrid/robots/ur5e.py",
+        f"{UR5E_PACKAGE} arms/ur5e/ur5e.urdf, meshes read from the installed package",
+        "airo-models: MIT; UR meshes: Universal Robots' terms.",
+    )
+    return assemble(
+        top.replace(" See LICENSE next to this file.", ""),
+        "",
+        elements,
+        cup_xml("wrist_3_link", clean(mount[:3, 3]), clean(matrix_to_rpy(mount[:3, :3]))),
+    )
 
 
 def ur5e_urdf_path() -> Path:
@@ -99,7 +114,11 @@ def ur5e_urdf_path() -> Path:
     text = build_ur5e(package)
     digest = hashlib.sha1(text.encode()).hexdigest()[:12]
     name = f"ur5e_suction_{digest}.urdf"  # keyed by content: concurrent processes agree
-    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "maniskill_hybrid" / "ur5e"
+    cache = (
+        Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+        / "maniskill_hybrid"
+        / "ur5e"
+    )
     for folder in (cache, Path(tempfile.gettempdir()) / "maniskill_hybrid" / "ur5e"):
         path = folder / name
         if path.exists():

@@ -8,4 +8,12 @@ from .reach import HybridReachEnv
 
 TASK_IDS = ("HybridReach-v1", "HybridPick-v1", "HybridMove-v1", "HybridPut-v1")
 
-__all__ = ["FAIL_REASONS", "TASK_IDS", "HybridTaskEnv", "HybridReachEnv", "HybridPickEnv", "HybridMoveEnv", "HybridPutEnv"]
+__all__ = [
+    "FAIL_REASONS",
+    "TASK_IDS",
+    "HybridTaskEnv",
+    "HybridReachEnv",
+    "HybridPickEnv",
+    "HybridMoveEnv",
+    "HybridPutEnv",
+]

@@ -34,7 +34,13 @@ from .expert_plan import ExpertPlan
 from .state import TaskStateMixin
 from .step_state import StepState
 
-FAIL_REASONS = ("none", "arm_table_contact", "self_collision", "joint_limit", "object_out_of_workspace")
+FAIL_REASONS = (
+    "none",
+    "arm_table_contact",
+    "self_collision",
+    "joint_limit",
+    "object_out_of_workspace",
+)
 """``info["fail_reason"]`` is an index into this tuple (0 = not failed)."""
 TABLE_HEIGHT = 0.9196429
 """ManiSkill's table top is z = 0; the floor lies this far below."""
@@ -47,7 +53,9 @@ HISTORY = 3
 class HybridTaskEnv(TaskStateMixin, BaseEnv):
     """Base of the hybrid suction tasks; not registered itself."""
 
-    SUPPORTED_ROBOTS: ClassVar[list[str]] = sorted(ROBOTS) + sorted(cls.uid for cls in ROBOTS.values())
+    SUPPORTED_ROBOTS: ClassVar[list[str]] = sorted(ROBOTS) + sorted(
+        cls.uid for cls in ROBOTS.values()
+    )
     SUPPORTED_REWARD_MODES = rewards.REWARD_MODES
     agent: SuctionArm
 
@@ -80,11 +88,21 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
         self.robot_short_name = next(k for k, v in ROBOTS.items() if v.uid == uid)
         self.object_specs = load_catalog(object_split)
         self.object_split = object_split
-        if isinstance(num_distractors, bool) or not isinstance(num_distractors, int) or not 0 <= num_distractors <= MAX_DISTRACTORS:
-            raise ValueError(f"num_distractors must be an int in [0, {MAX_DISTRACTORS}], got {num_distractors!r}")
+        if (
+            isinstance(num_distractors, bool)
+            or not isinstance(num_distractors, int)
+            or not 0 <= num_distractors <= MAX_DISTRACTORS
+        ):
+            raise ValueError(
+                f"num_distractors must be an int in [0, {MAX_DISTRACTORS}], got {num_distractors!r}"
+            )
         self.num_distractors = num_distractors
-        if pool_size is not None and (isinstance(pool_size, bool) or not isinstance(pool_size, int)):
-            raise ValueError(f"pool_size must be an int or None (the whole split), got {pool_size!r}")
+        if pool_size is not None and (
+            isinstance(pool_size, bool) or not isinstance(pool_size, int)
+        ):
+            raise ValueError(
+                f"pool_size must be an int or None (the whole split), got {pool_size!r}"
+            )
         self.pool_size = len(self.object_specs) if pool_size is None else pool_size
         if not num_distractors + 1 <= self.pool_size <= len(self.object_specs):
             raise ValueError(
@@ -95,11 +113,15 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
             raise ValueError(f"Unknown suction_mode {suction_mode!r}; allowed: {SUCTION_MODES}")
         self._suction_mode = suction_mode
         if action_space_format not in ACTION_FORMATS:
-            raise ValueError(f"Unknown action_space_format {action_space_format!r}; allowed: {ACTION_FORMATS}")
+            raise ValueError(
+                f"Unknown action_space_format {action_space_format!r}; allowed: {ACTION_FORMATS}"
+            )
         self.action_space_format = action_space_format
         self.reward_weights = rewards.RewardWeights.from_any(reward_weights)
         self._signed_weights = rewards.signed_weights(self.reward_weights)
-        if time_limit is not None and (isinstance(time_limit, bool) or not isinstance(time_limit, int) or time_limit < 1):
+        if time_limit is not None and (
+            isinstance(time_limit, bool) or not isinstance(time_limit, int) or time_limit < 1
+        ):
             raise ValueError(f"time_limit must be a positive int or None, got {time_limit!r}")
         self.time_limit = time_limit if time_limit is not None else self.registered_time_limit
         """The step the time-out penalty falls on. ``gym.make(..., max_episode_steps=N)`` sets
@@ -108,7 +130,9 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
         self.task_cfg: RobotTaskConfig = ROBOT_TASK_CONFIGS[uid]
         super().__init__(*args, robot_uids=uid, **kwargs)
         self._signed_weights = self._signed_weights.to(self.device)
-        self.single_action_space, self.action_space = action_spaces(self.agent.dof, self.num_envs, action_space_format)
+        self.single_action_space, self.action_space = action_spaces(
+            self.agent.dof, self.num_envs, action_space_format
+        )
 
     # ------------------------------------------------------------------------------------------
     # Simulation and cameras
@@ -119,7 +143,9 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
             sim_freq=100,
             control_freq=20,
             gpu_memory_config=GPUMemoryConfig(
-                max_rigid_contact_count=2**21, max_rigid_patch_count=2**19, found_lost_pairs_capacity=2**25
+                max_rigid_contact_count=2**21,
+                max_rigid_patch_count=2**19,
+                found_lost_pairs_capacity=2**25,
             ),
         )
 
@@ -172,8 +198,13 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
     def _build_goal_sphere(self, radius: float):
         """A translucent green sphere marking a goal point (visual only)."""
         return actors.build_sphere(
-            self.scene, radius=radius, color=[0.1, 0.9, 0.2, 0.6], name="goal_site",
-            body_type="kinematic", add_collision=False, initial_pose=sapien.Pose(p=[0, 0, 0.3]),
+            self.scene,
+            radius=radius,
+            color=[0.1, 0.9, 0.2, 0.6],
+            name="goal_site",
+            body_type="kinematic",
+            add_collision=False,
+            initial_pose=sapien.Pose(p=[0, 0, 0.3]),
         )
 
     @staticmethod
@@ -203,7 +234,13 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
         self._ws_high = torch.tensor(cfg.workspace_high, device=dev)
         self.category_names = sorted({spec.category for spec in self.object_specs})
         """Every category of the split; ``info["target_category"]`` indexes this list."""
-        ids = [[self.category_names.index(self.pool.spec_of(i, k).category) for k in range(self.pool.pool_size)] for i in range(n)]
+        ids = [
+            [
+                self.category_names.index(self.pool.spec_of(i, k).category)
+                for k in range(self.pool.pool_size)
+            ]
+            for i in range(n)
+        ]
         self._target_category_ids = torch.tensor(ids, dtype=torch.long, device=dev)
         limits = self.agent.robot.get_qlimits()[0].to(dev)
         self._q_low = limits[:, 0] + self.joint_limit_margin
@@ -226,12 +263,16 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
             goals = np.zeros((b, 3), np.float32)
             for j, i in enumerate(idx):
                 xy[j], goals[j] = self._sample_layout(rng[i], radius[j], half[j].cpu().numpy())
-            yaw = torch.as_tensor(np.stack([rng[i].uniform(-np.pi, np.pi, self.pool.num_active) for i in idx]))
+            yaw = torch.as_tensor(
+                np.stack([rng[i].uniform(-np.pi, np.pi, self.pool.num_active) for i in idx])
+            )
             self.pool.place(env_idx, torch.as_tensor(xy), yaw.float())
             self.pool.randomize_physics(env_idx, rng)
 
             home = np.asarray(self.agent.home_qpos, dtype=np.float32)
-            noise = np.stack([rng[i].normal(0, self.robot_init_qpos_noise, home.shape) for i in idx])
+            noise = np.stack(
+                [rng[i].normal(0, self.robot_init_qpos_noise, home.shape) for i in idx]
+            )
             qpos = torch.as_tensor(home + noise, dtype=torch.float32)
             self.agent.reset(qpos)
             self.agent.robot.set_pose(sapien.Pose(p=list(self.task_cfg.base_pose)))
@@ -239,9 +280,13 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
 
             self.goal_pos[env_idx] = torch.as_tensor(goals)
             if self.goal_site is not None:
-                self.goal_site.set_pose(Pose.create_from_pq(self._marker_position(self.goal_pos[env_idx])))
+                self.goal_site.set_pose(
+                    Pose.create_from_pq(self._marker_position(self.goal_pos[env_idx]))
+                )
             target_half_z = half[:, 0, 2]
-            self.initial_obj_pos[env_idx] = torch.cat([torch.as_tensor(xy[:, 0]), target_half_z[:, None]], dim=1)
+            self.initial_obj_pos[env_idx] = torch.cat(
+                [torch.as_tensor(xy[:, 0]), target_half_z[:, None]], dim=1
+            )
             self.initial_up[env_idx] = torch.tensor([0.0, 0.0, 1.0])
             self._qpos_history[env_idx] = qpos[:, None, :].expand(b, HISTORY, -1)
             self._action_history[env_idx] = 0
@@ -275,7 +320,9 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
     _goal_keep_out: ClassVar[bool] = True
     """Distractors keep clear of the goal (not for Reach, whose goal is the target itself)."""
 
-    def _sample_goal(self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray) -> np.ndarray:
+    def _sample_goal(
+        self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray
+    ) -> np.ndarray:
         """The goal position for an episode; tasks override."""
         raise NotImplementedError
 
@@ -314,8 +361,12 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
         # After the physics (and, on the GPU, the fetch of its results), before evaluate():
         # the histories take this step's joint positions and action.
         action = super()._step_action(action)
-        self._qpos_history = torch.cat([self._qpos_history[:, 1:], self.agent.robot.get_qpos()[:, None]], dim=1)
-        self._action_history = torch.cat([self._action_history[:, 1:], self._current_action[:, None]], dim=1)
+        self._qpos_history = torch.cat(
+            [self._qpos_history[:, 1:], self.agent.robot.get_qpos()[:, None]], dim=1
+        )
+        self._action_history = torch.cat(
+            [self._action_history[:, 1:], self._current_action[:, None]], dim=1
+        )
         return action
 
     def _after_simulation_step(self):
@@ -350,15 +401,25 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
         joint_limit = ((qpos < self._q_low) | (qpos > self._q_high)).any(dim=1)
         object_out = ((obj[:, :3] < self._ws_low) | (obj[:, :3] > self._ws_high)).any(dim=1)
         tip_out = ((tip[:, :3] < self._ws_low) | (tip[:, :3] > self._ws_high)).any(dim=1)
-        fail_flags = torch.stack([contacts.arm_table, contacts.self_collision, joint_limit, object_out], dim=1)
+        fail_flags = torch.stack(
+            [contacts.arm_table, contacts.self_collision, joint_limit, object_out], dim=1
+        )
         fail = fail_flags.any(dim=1)
         # The first failure in FAIL_REASONS order (argmax returns the first maximum).
         fail_reason = torch.where(fail, fail_flags.int().argmax(dim=1) + 1, 0)
 
         state = StepState(
-            tip=tip, axis=axis, obj=obj, obj_vel=obj_vel, up=up, target=target, is_grasped=is_grasped,
-            tip_to_surface=tip_to_surface, tip_to_object_dist=tip_to_object_dist,
-            object_to_goal_dist=object_to_goal_dist, initial_obj_pos=self.initial_obj_pos,
+            tip=tip,
+            axis=axis,
+            obj=obj,
+            obj_vel=obj_vel,
+            up=up,
+            target=target,
+            is_grasped=is_grasped,
+            tip_to_surface=tip_to_surface,
+            tip_to_object_dist=tip_to_object_dist,
+            object_to_goal_dist=object_to_goal_dist,
+            initial_obj_pos=self.initial_obj_pos,
         )
         success = self._success(state) & ~fail
         terminated = success | fail
@@ -371,10 +432,17 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
             "approach": potential_gain[:, 0],
             "transport": potential_gain[:, 1],
             "velocity": self._velocity_reward(state, object_to_goal),
-            "collision": (contacts.arm_table | contacts.cup_table | contacts.self_collision | contacts.arm_object).float(),
+            "collision": (
+                contacts.arm_table
+                | contacts.cup_table
+                | contacts.self_collision
+                | contacts.arm_object
+            ).float(),
             "timeout": timeout.float(),
             "inclination": rewards.inclination(axis),
-            "jerk": rewards.jerk(self._action_history[:, -1, :-1], self._action_history[:, -2, :-1]),
+            "jerk": rewards.jerk(
+                self._action_history[:, -1, :-1], self._action_history[:, -2, :-1]
+            ),
             "tilt": rewards.tilt(up, self.initial_up),
             "workspace": (tip_out | object_out).float(),
         }
@@ -396,7 +464,9 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
         )
         info.update({f"reward_{k}": v for k, v in terms.items()})
         info.update({f"stage_{k}": v for k, v in self._stages(state).items()})
-        info["target_category"] = self._target_category_ids[torch.arange(n, device=self.device), target]
+        info["target_category"] = self._target_category_ids[
+            torch.arange(n, device=self.device), target
+        ]
         info.update(state.to_info())
         return info
 
@@ -410,7 +480,9 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
         Transport counts once contact has been established (held now, or held and let go):
         Put's release at the goal must not throw away the progress that led there."""
         contact_made = state.is_grasped | (self.suction.released & (self.suction.held < 0))
-        phi = rewards.closeness(torch.stack([state.tip_to_object_dist, state.object_to_goal_dist], dim=1))
+        phi = rewards.closeness(
+            torch.stack([state.tip_to_object_dist, state.object_to_goal_dist], dim=1)
+        )
         return torch.stack([phi[:, 0], contact_made.float() * (0.5 + 0.5 * phi[:, 1])], dim=1)
 
     def _velocity_reward(self, state: StepState, object_to_goal: torch.Tensor) -> torch.Tensor:
@@ -460,7 +532,12 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
             object_half_extents=take(self.pool.half_extents, state.target),
             object_up=state.up,
             suction=torch.stack(
-                [self.suction.attached.float(), self.suction.released.float(), self.suction.command], dim=1
+                [
+                    self.suction.attached.float(),
+                    self.suction.released.float(),
+                    self.suction.command,
+                ],
+                dim=1,
             ),
             previous_actions=self._action_history.flatten(1),
         )
@@ -473,7 +550,9 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
         return rewards.combine(terms, info["success"], self._signed_weights)
 
     def compute_normalized_dense_reward(self, obs: Any, action: torch.Tensor, info: dict):
-        return self.compute_dense_reward(obs, action, info) / rewards.success_reward(self.reward_weights)
+        return self.compute_dense_reward(obs, action, info) / rewards.success_reward(
+            self.reward_weights
+        )
 
     def compute_sparse_reward(self, obs: Any, action: torch.Tensor, info: dict):
         return info["success"].float()
@@ -481,7 +560,11 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
     def _task_state(self) -> dict[str, torch.Tensor]:
         """The task's own buffers, saved and restored with the sim state (``tasks/state.py``)."""
         return dict(
-            goal_pos=self.goal_pos, chosen=self.pool.chosen, initial_up=self.initial_up,
-            qpos_history=self._qpos_history, action_history=self._action_history,
-            current_action=self._current_action, prev_potential=self._prev_potential,
+            goal_pos=self.goal_pos,
+            chosen=self.pool.chosen,
+            initial_up=self.initial_up,
+            qpos_history=self._qpos_history,
+            action_history=self._action_history,
+            current_action=self._current_action,
+            prev_potential=self._prev_potential,
         )

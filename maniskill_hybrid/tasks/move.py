@@ -36,7 +36,9 @@ class HybridMoveEnv(HybridTaskEnv):
     def _build_goal_site(self):
         return self._build_goal_sphere(self.goal_threshold)
 
-    def _sample_goal(self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray) -> np.ndarray:
+    def _sample_goal(
+        self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray
+    ) -> np.ndarray:
         return self._sample_table_goal(rng, target_xy, target_half)
 
     def _success(self, state: StepState) -> torch.Tensor:

@@ -37,7 +37,9 @@ class HybridPickEnv(HybridTaskEnv):
     def _build_goal_site(self):
         return self._build_goal_sphere(self.goal_threshold)
 
-    def _sample_goal(self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray) -> np.ndarray:
+    def _sample_goal(
+        self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray
+    ) -> np.ndarray:
         center = np.asarray(self.task_cfg.spawn_center)
         extent = np.asarray(self.task_cfg.spawn_half_size)
         xy = np.clip(target_xy + rng.uniform(-0.1, 0.1, 2), center - extent, center + extent)

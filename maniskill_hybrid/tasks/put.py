@@ -43,7 +43,9 @@ class HybridPutEnv(HybridTaskEnv):
         # (the site's own pose is then set with an identity rotation).
         builder = self.scene.create_actor_builder()
         builder.add_cylinder_visual(
-            sapien.Pose(q=[0.7071068, 0, 0.7071068, 0]), radius=self.region_radius, half_length=0.001,
+            sapien.Pose(q=[0.7071068, 0, 0.7071068, 0]),
+            radius=self.region_radius,
+            half_length=0.001,
             material=sapien.render.RenderMaterial(base_color=[0.1, 0.9, 0.2, 0.8]),
         )
         builder.initial_pose = sapien.Pose(p=[0, 0, 0.001])
@@ -54,13 +56,17 @@ class HybridPutEnv(HybridTaskEnv):
         marker[:, 2] = 0.001
         return marker
 
-    def _sample_goal(self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray) -> np.ndarray:
+    def _sample_goal(
+        self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray
+    ) -> np.ndarray:
         return self._sample_table_goal(rng, target_xy, target_half)
 
     def _stages(self, state: StepState) -> dict[str, torch.Tensor]:
         # Near the goal: held above the region; then released inside it (resting or not).
         obj = state.obj
-        in_region = torch.linalg.norm(obj[:, :2] - self.goal_pos[:, :2], dim=-1) < self.region_radius
+        in_region = (
+            torch.linalg.norm(obj[:, :2] - self.goal_pos[:, :2], dim=-1) < self.region_radius
+        )
         stages = super()._stages(state)
         stages["near_goal"] = state.is_grasped & in_region
         stages["released_in_region"] = self.suction.released & ~self.suction.attached & in_region
@@ -68,7 +74,9 @@ class HybridPutEnv(HybridTaskEnv):
 
     def _success(self, state: StepState) -> torch.Tensor:
         obj = state.obj
-        in_region = torch.linalg.norm(obj[:, :2] - self.goal_pos[:, :2], dim=-1) < self.region_radius
+        in_region = (
+            torch.linalg.norm(obj[:, :2] - self.goal_pos[:, :2], dim=-1) < self.region_radius
+        )
         resting = (obj[:, 2] - self.goal_pos[:, 2]).abs() < self.rest_height_tolerance
         still = torch.linalg.norm(state.obj_vel, dim=-1) < self.rest_speed
         let_go = self.suction.released & ~self.suction.attached

@@ -35,7 +35,9 @@ class HybridReachEnv(HybridTaskEnv):
     expert_plan = ExpertPlan(attach=False)
     _goal_keep_out = False
 
-    def _sample_goal(self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray) -> np.ndarray:
+    def _sample_goal(
+        self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray
+    ) -> np.ndarray:
         # The goal of Reach is the target itself; p_og stays near zero unless it is pushed.
         return np.array([target_xy[0], target_xy[1], target_half[2]], np.float32)
 

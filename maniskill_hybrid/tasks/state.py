@@ -23,7 +23,10 @@ class TaskStateMixin:
         """ManiSkill's sim and controller state plus suction and task state ([N, k] tensors)."""
         state = super().get_state_dict()
         state["suction"] = self.suction.get_state()
-        state["task"] = {key: value.reshape(self.num_envs, -1).clone() for key, value in self._task_state().items()}
+        state["task"] = {
+            key: value.reshape(self.num_envs, -1).clone()
+            for key, value in self._task_state().items()
+        }
         return state
 
     def set_state_dict(self, state: dict, env_idx: torch.Tensor | None = None):
@@ -32,7 +35,11 @@ class TaskStateMixin:
         task = state.pop("task", None)
         controller = state.get("controller")
         super().set_state_dict(state, env_idx)
-        idx = torch.arange(self.num_envs, device=self.device) if env_idx is None else torch.as_tensor(env_idx, device=self.device).long()
+        idx = (
+            torch.arange(self.num_envs, device=self.device)
+            if env_idx is None
+            else torch.as_tensor(env_idx, device=self.device).long()
+        )
         if controller is not None:  # ManiSkill's set_state_dict leaves the PD targets as they were
             target = torch.as_tensor(controller["target_qpos"], device=self.device).float()
             ctrl = self.agent.controller
@@ -53,13 +60,18 @@ class TaskStateMixin:
         state = torch.as_tensor(state)
         width = state_width(self._init_raw_state)
         if state.dim() != 2 or state.shape[1] != width:
-            raise ValueError(f"set_state expects a [N, {width}] state vector, got shape {tuple(state.shape)}")
+            raise ValueError(
+                f"set_state expects a [N, {width}] state vector, got shape {tuple(state.shape)}"
+            )
         self.set_state_dict(unflatten_like(self._init_raw_state, state), env_idx)
 
 
 def state_width(template: dict) -> int:
     """Columns of the flat vector that ``flatten_state_dict`` makes of ``template``."""
-    return sum(state_width(v) if isinstance(v, dict) else (v.shape[-1] if v.dim() > 1 else 1) for v in template.values())
+    return sum(
+        state_width(v) if isinstance(v, dict) else (v.shape[-1] if v.dim() > 1 else 1)
+        for v in template.values()
+    )
 
 
 def unflatten_like(template: dict, flat: torch.Tensor, start: int = 0) -> dict:
@@ -73,7 +85,7 @@ def unflatten_like(template: dict, flat: torch.Tensor, start: int = 0) -> dict:
                 out[key], offset = cut(value, offset)
             else:
                 width = value.shape[-1] if value.dim() > 1 else 1
-                out[key] = flat[:, offset:offset + width] if value.dim() > 1 else flat[:, offset]
+                out[key] = flat[:, offset : offset + width] if value.dim() > 1 else flat[:, offset]
                 offset += width
         return out, offset
 

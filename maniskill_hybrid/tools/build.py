@@ -53,9 +53,13 @@ from .recipes import (
     SourceMesh,
 )
 
-COACD_PARAMETRIC = dict(threshold=0.05, max_convex_hull=12, preprocess_mode="off", mcts_iterations=100, seed=0)
+COACD_PARAMETRIC = dict(
+    threshold=0.05, max_convex_hull=12, preprocess_mode="off", mcts_iterations=100, seed=0
+)
 """Generated shapes are watertight: no remeshing, so flat faces stay exact."""
-COACD_SOURCE = dict(threshold=0.07, max_convex_hull=12, preprocess_resolution=50, mcts_iterations=100, seed=0)
+COACD_SOURCE = dict(
+    threshold=0.07, max_convex_hull=12, preprocess_resolution=50, mcts_iterations=100, seed=0
+)
 """Downloaded-style meshes (open, several shells): coacd remeshes them first (manifold)."""
 TEXTURE_PIXELS = 64
 SOURCE_TEXTURE_MAX = 256
@@ -88,7 +92,11 @@ class Args:
     """Rebuild only these categories; the others are kept from the existing manifest."""
     jobs: int = 1
     """coacd processes to run at once."""
-    cache: Path = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "maniskill_hybrid" / "coacd"
+    cache: Path = (
+        Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
+        / "maniskill_hybrid"
+        / "coacd"
+    )
     no_cache: bool = False
     """Recompute every decomposition."""
     sheet: bool = True
@@ -130,8 +138,14 @@ def bases_of(recipe: Recipe, rng: np.random.Generator) -> list[Base]:
             mesh = recipe.make(rng)
             mesh.apply_translation(centre(mesh))
             bases.append(
-                Base(recipe, mesh, PARAMETRIC_SOURCE.format(fn=recipe.fn), PARAMETRIC_LICENSE, [np.ones(3)],
-                     coacd=dict(COACD_PARAMETRIC))
+                Base(
+                    recipe,
+                    mesh,
+                    PARAMETRIC_SOURCE.format(fn=recipe.fn),
+                    PARAMETRIC_LICENSE,
+                    [np.ones(3)],
+                    coacd=dict(COACD_PARAMETRIC),
+                )
             )
         return bases
     assert isinstance(recipe, SourceMesh)
@@ -145,16 +159,30 @@ def bases_of(recipe: Recipe, rng: np.random.Generator) -> list[Base]:
         size = np.asarray(recipe.size, dtype=np.float64)
         if recipe.size_jitter:
             size = size * (1 + rng.uniform(-recipe.size_jitter, recipe.size_jitter))
-        factor = size / geometry.extents if len(size) == 3 else np.full(3, size[0] / geometry.extents.max())
+        factor = (
+            size / geometry.extents
+            if len(size) == 3
+            else np.full(3, size[0] / geometry.extents.max())
+        )
         shift = centre(geometry)
         for mesh in (geometry, textured):
             if mesh is not None:
                 mesh.apply_translation(shift)
                 mesh.apply_scale(factor)
-        params = dict(COACD_SOURCE, preprocess_mode="off" if geometry.is_watertight and geometry.body_count == 1 else "on")
+        params = dict(
+            COACD_SOURCE,
+            preprocess_mode="off" if geometry.is_watertight and geometry.body_count == 1 else "on",
+        )
         bases.append(
-            Base(recipe, geometry, PYBULLET_SOURCE.format(path=path), PYBULLET_LICENSE,
-                 variant_scales(recipe.count, rng, geometry.extents), textured, coacd=params)
+            Base(
+                recipe,
+                geometry,
+                PYBULLET_SOURCE.format(path=path),
+                PYBULLET_LICENSE,
+                variant_scales(recipe.count, rng, geometry.extents),
+                textured,
+                coacd=params,
+            )
         )
     return bases
 
@@ -186,7 +214,9 @@ def pybullet_path(relative: str) -> Path:
     return path
 
 
-def load_source(relative: str, keep_texture: bool) -> tuple[trimesh.Trimesh, trimesh.Trimesh | None]:
+def load_source(
+    relative: str, keep_texture: bool
+) -> tuple[trimesh.Trimesh, trimesh.Trimesh | None]:
     """(geometry merged across UV seams, textured mesh or None), in the file's frame."""
     path = pybullet_path(relative)
     loaded = trimesh.load(path, force="mesh", process=False)
@@ -198,7 +228,9 @@ def load_source(relative: str, keep_texture: bool) -> tuple[trimesh.Trimesh, tri
         geometry.invert()
     textured = None
     if keep_texture:
-        textured = trimesh.Trimesh(loaded.vertices.copy(), loaded.faces.copy(), visual=loaded.visual.copy(), process=False)
+        textured = trimesh.Trimesh(
+            loaded.vertices.copy(), loaded.faces.copy(), visual=loaded.visual.copy(), process=False
+        )
         image = getattr(textured.visual.material, "image", None)
         if image is None:
             raise ValueError(f"{path}: keep_texture set but the mesh has no texture image")
@@ -207,7 +239,9 @@ def load_source(relative: str, keep_texture: bool) -> tuple[trimesh.Trimesh, tri
             image.thumbnail((SOURCE_TEXTURE_MAX, SOURCE_TEXTURE_MAX))
         textured.visual = trimesh.visual.TextureVisuals(
             uv=textured.visual.uv,
-            material=PBRMaterial(baseColorTexture=image.convert("RGB"), metallicFactor=0.0, roughnessFactor=0.7),
+            material=PBRMaterial(
+                baseColorTexture=image.convert("RGB"), metallicFactor=0.0, roughnessFactor=0.7
+            ),
         )
     return geometry, textured
 
@@ -279,7 +313,11 @@ def cluster_decimate(mesh: trimesh.Trimesh, max_faces: int) -> trimesh.Trimesh:
         np.add.at(verts, cluster, mesh.vertices)
         verts /= counts[:, None]
         faces = cluster[mesh.faces]
-        faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])]
+        faces = faces[
+            (faces[:, 0] != faces[:, 1])
+            & (faces[:, 1] != faces[:, 2])
+            & (faces[:, 0] != faces[:, 2])
+        ]
         out = trimesh.Trimesh(verts, faces, process=True)
         out.update_faces(out.unique_faces())
         cell *= 1.25
@@ -298,7 +336,9 @@ def coacd_key(mesh: trimesh.Trimesh, params: dict) -> str:
     return digest.hexdigest()[:24]
 
 
-def run_coacd(vertices: np.ndarray, faces: np.ndarray, params: dict) -> list[tuple[np.ndarray, np.ndarray]]:
+def run_coacd(
+    vertices: np.ndarray, faces: np.ndarray, params: dict
+) -> list[tuple[np.ndarray, np.ndarray]]:
     import coacd
 
     coacd.set_log_level("error")
@@ -322,7 +362,9 @@ def decompose_all(bases: list[Base], args: Args) -> None:
 
     def store(base, cached, parts):
         if not parts:
-            raise RuntimeError(f"coacd returned no parts for {base.recipe.category} ({base.source})")
+            raise RuntimeError(
+                f"coacd returned no parts for {base.recipe.category} ({base.source})"
+            )
         base.parts = parts
         arrays = {"n": np.array(len(parts))}
         for i, (v, f) in enumerate(parts):
@@ -336,7 +378,11 @@ def decompose_all(bases: list[Base], args: Args) -> None:
 
         with ProcessPoolExecutor(args.jobs, mp_context=mp.get_context("spawn")) as pool:
             futures = [
-                (base, cached, pool.submit(run_coacd, base.geometry.vertices, base.geometry.faces, base.coacd))
+                (
+                    base,
+                    cached,
+                    pool.submit(run_coacd, base.geometry.vertices, base.geometry.faces, base.coacd),
+                )
                 for base, cached in todo
             ]
             for base, cached, future in futures:
@@ -377,9 +423,15 @@ def smooth(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
 
 def solid_visual(mesh: trimesh.Trimesh, color) -> trimesh.Trimesh:
     shaded = trimesh.graph.smooth_shade(mesh, angle=np.radians(30), facet_minarea=None)
-    out = trimesh.Trimesh(shaded.vertices, shaded.faces, vertex_normals=shaded.vertex_normals, process=False)
+    out = trimesh.Trimesh(
+        shaded.vertices, shaded.faces, vertex_normals=shaded.vertex_normals, process=False
+    )
     out.visual = trimesh.visual.TextureVisuals(
-        material=PBRMaterial(baseColorFactor=[int(round(255 * c)) for c in color[:3]] + [255], metallicFactor=0.0, roughnessFactor=0.6)
+        material=PBRMaterial(
+            baseColorFactor=[int(round(255 * c)) for c in color[:3]] + [255],
+            metallicFactor=0.0,
+            roughnessFactor=0.6,
+        )
     )
     return out
 
@@ -391,7 +443,10 @@ def patterned_visual(mesh: trimesh.Trimesh, image: Image.Image) -> trimesh.Trime
     face_normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     axis = np.abs(face_normal).argmax(axis=1)
     keep = np.array([[1, 2], [0, 2], [0, 1]])[axis]  # the two other axes
-    uv = np.take_along_axis(tri, np.repeat(keep[:, None, :], 3, axis=1), axis=2).reshape(-1, 2) / TEXTURE_PERIOD
+    uv = (
+        np.take_along_axis(tri, np.repeat(keep[:, None, :], 3, axis=1), axis=2).reshape(-1, 2)
+        / TEXTURE_PERIOD
+    )
     faces = np.arange(len(positions)).reshape(-1, 3)
     out = trimesh.Trimesh(positions, faces, vertex_normals=normals, process=False)
     out.visual = trimesh.visual.TextureVisuals(
@@ -444,7 +499,9 @@ def simplified_hull(hull: trimesh.Trimesh, max_vertices: int) -> trimesh.Trimesh
     if len(points) <= max_vertices:
         return hull
     bottom = np.flatnonzero(points[:, 2] < points[:, 2].min() + REST_FACE_BAND)
-    chosen = sorted({int(i) for i in np.concatenate([points.argmin(axis=0), points.argmax(axis=0), bottom])})
+    chosen = sorted(
+        {int(i) for i in np.concatenate([points.argmin(axis=0), points.argmax(axis=0), bottom])}
+    )
     gap = np.min(np.linalg.norm(points[:, None] - points[chosen][None], axis=-1), axis=1)
     while len(chosen) < max_vertices:
         nxt = int(np.argmax(gap))
@@ -453,7 +510,9 @@ def simplified_hull(hull: trimesh.Trimesh, max_vertices: int) -> trimesh.Trimesh
     return merged_hull(points[chosen])  # the subset can have near-coplanar facets again
 
 
-def rest_rotation(hulls: list[trimesh.Trimesh], spin=(0.0, 0.0, 0.0), seconds: float = 1.5) -> np.ndarray:
+def rest_rotation(
+    hulls: list[trimesh.Trimesh], spin=(0.0, 0.0, 0.0), seconds: float = 1.5
+) -> np.ndarray:
     """Where PhysX lets these convex parts come to rest on a floor, dropped from their pose
     with an angular velocity ``spin`` (rad/s)."""
     import sapien
@@ -470,7 +529,9 @@ def rest_rotation(hulls: list[trimesh.Trimesh], spin=(0.0, 0.0, 0.0), seconds: f
     body = sapien.physx.PhysxRigidDynamicComponent()
     for hull in hulls:
         shape = sapien.physx.PhysxCollisionShapeConvexMesh(
-            vertices=np.asarray(hull.vertices, np.float32), scale=np.ones(3, np.float32), material=material
+            vertices=np.asarray(hull.vertices, np.float32),
+            scale=np.ones(3, np.float32),
+            material=material,
         )
         shape.set_density(500.0)
         body.attach(shape)
@@ -527,7 +588,9 @@ def settle(hulls: list[trimesh.Trimesh], geometry: trimesh.Trimesh) -> np.ndarra
     down = best[:3, :3].T @ np.array([0, 0, -1.0])
     axis = np.cross(down, [0, 0, -1.0])
     angle = float(np.arctan2(np.linalg.norm(axis), np.dot(down, [0, 0, -1.0])))
-    rest = trimesh.transformations.rotation_matrix(angle, axis if np.linalg.norm(axis) > 1e-12 else [1, 0, 0])
+    rest = trimesh.transformations.rotation_matrix(
+        angle, axis if np.linalg.norm(axis) > 1e-12 else [1, 0, 0]
+    )
     shape = geometry.copy()
     shape.apply_transform(rest)
     rest = footprint_alignment(shape) @ rest
@@ -538,8 +601,13 @@ def settle(hulls: list[trimesh.Trimesh], geometry: trimesh.Trimesh) -> np.ndarra
 
 def rest_tilt(hulls: list[trimesh.Trimesh]) -> float:
     """deg: the largest tilt PhysX leaves after drops with a nudge about each horizontal axis."""
-    spins = [np.zeros(3)] + [SETTLE_SPIN * np.array(a, float) for a in ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0))]
-    return max(float(np.degrees(np.arccos(np.clip(rest_rotation(hulls, spin)[2, 2], -1, 1)))) for spin in spins)
+    spins = [np.zeros(3)] + [
+        SETTLE_SPIN * np.array(a, float) for a in ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0))
+    ]
+    return max(
+        float(np.degrees(np.arccos(np.clip(rest_rotation(hulls, spin)[2, 2], -1, 1))))
+        for spin in spins
+    )
 
 
 def rest_on_parts(visual: trimesh.Trimesh, hulls: list[trimesh.Trimesh]) -> None:
@@ -553,7 +621,9 @@ def rest_on_parts(visual: trimesh.Trimesh, hulls: list[trimesh.Trimesh]) -> None
     """
     floor = min(float(h.bounds[0, 2]) for h in hulls)
     if floor < visual.bounds[0, 2] - MAX_VISUAL_FLOAT:
-        raise ValueError(f"collision parts reach {visual.bounds[0, 2] - floor:.4f} m below the visual")
+        raise ValueError(
+            f"collision parts reach {visual.bounds[0, 2] - floor:.4f} m below the visual"
+        )
     vertices = visual.vertices.copy()
     vertices[:, 2] = np.maximum(vertices[:, 2], floor)
     visual.vertices = vertices
@@ -584,7 +654,10 @@ def write_instances(base: Base, name_start: int, rng: np.random.Generator, out: 
         name = f"{recipe.category}_{name_start + offset}"
         geometry = base.geometry.copy()
         geometry.apply_scale(scale)
-        hulls = [simplified_hull(merged_hull(vertices * scale), recipe.hull_vertices) for vertices, _ in base.parts]
+        hulls = [
+            simplified_hull(merged_hull(vertices * scale), recipe.hull_vertices)
+            for vertices, _ in base.parts
+        ]
         rest = settle(hulls, geometry)  # on the parts the simulator will get
         geometry.apply_transform(rest)
         for hull in hulls:
@@ -595,11 +668,19 @@ def write_instances(base: Base, name_start: int, rng: np.random.Generator, out: 
             visual.apply_scale(scale)
             visual.apply_transform(rest)
         elif recipe.split == "train":
-            shown = geometry if len(geometry.faces) <= MAX_VISUAL_FACES else cluster_decimate(geometry, MAX_VISUAL_FACES)
+            shown = (
+                geometry
+                if len(geometry.faces) <= MAX_VISUAL_FACES
+                else cluster_decimate(geometry, MAX_VISUAL_FACES)
+            )
             visual = solid_visual(shown, look_color(look, "train"))
         else:
             first, second = (UNSEEN_PALETTE[c] for c in look["colors"])
-            shown = geometry if len(geometry.faces) <= MAX_VISUAL_FACES else cluster_decimate(geometry, MAX_VISUAL_FACES)
+            shown = (
+                geometry
+                if len(geometry.faces) <= MAX_VISUAL_FACES
+                else cluster_decimate(geometry, MAX_VISUAL_FACES)
+            )
             visual = patterned_visual(shown, pattern_image(look["pattern"], first, second))
         rest_on_parts(visual, hulls)
         visual_file = folder / f"{name}.glb"
@@ -607,34 +688,38 @@ def write_instances(base: Base, name_start: int, rng: np.random.Generator, out: 
         visual_file.write_bytes(glb_bytes(visual))
         # ASCII: SAPIEN's (assimp's) binary PLY reader crashed on one part out of ~800 whose
         # bytes it misread; obj and glb readers join touching parts' shared vertices.
-        collision_file.write_bytes(trimesh.util.concatenate(hulls).export(file_type="ply", encoding="ascii"))
+        collision_file.write_bytes(
+            trimesh.util.concatenate(hulls).export(file_type="ply", encoding="ascii")
+        )
         tilt = rest_tilt(hulls)
         if tilt > 1.0:
             tqdm.write(f"warning: {name} tips {tilt:.1f} deg when dropped in PhysX")
         collision = trimesh.load(collision_file, force="mesh")
         bounds_gap = float(np.abs(collision.bounds - visual.bounds).max())
-        entries.append({
-            "name": name,
-            "category": recipe.category,
-            "split": recipe.split,
-            "visual": visual_file.relative_to(out).as_posix(),
-            "collision": collision_file.relative_to(out).as_posix(),
-            "visual_has_material": True,
-            "color": look_color(look, recipe.split),
-            "look": look,
-            "size": [round(float(e), 5) for e in visual.extents],
-            "mass_range": mass_range(volume * float(np.prod(scale)), recipe.density),
-            "friction_range": [float(f) for f in recipe.friction],
-            "scale": 1.0,
-            "n_parts": len(base.parts),
-            "visual_faces": len(visual.faces),
-            "rest_height": round(-min(float(h.bounds[0, 2]) for h in hulls), 6),
-            "collision_bounds_gap": round(bounds_gap, 5),
-            "drop_tilt_deg": round(tilt, 2),
-            "source": base.source,
-            "license": base.license,
-            "coacd": base.coacd,
-        })
+        entries.append(
+            {
+                "name": name,
+                "category": recipe.category,
+                "split": recipe.split,
+                "visual": visual_file.relative_to(out).as_posix(),
+                "collision": collision_file.relative_to(out).as_posix(),
+                "visual_has_material": True,
+                "color": look_color(look, recipe.split),
+                "look": look,
+                "size": [round(float(e), 5) for e in visual.extents],
+                "mass_range": mass_range(volume * float(np.prod(scale)), recipe.density),
+                "friction_range": [float(f) for f in recipe.friction],
+                "scale": 1.0,
+                "n_parts": len(base.parts),
+                "visual_faces": len(visual.faces),
+                "rest_height": round(-min(float(h.bounds[0, 2]) for h in hulls), 6),
+                "collision_bounds_gap": round(bounds_gap, 5),
+                "drop_tilt_deg": round(tilt, 2),
+                "source": base.source,
+                "license": base.license,
+                "coacd": base.coacd,
+            }
+        )
     return entries
 
 
@@ -654,12 +739,16 @@ def check_cooking(paths: list[Path]) -> dict[str, int]:
     import subprocess
     import sys
 
-    result = subprocess.run([sys.executable, "-c", COOK_PROBE, *map(str, paths)], capture_output=True, text=True)
+    result = subprocess.run(
+        [sys.executable, "-c", COOK_PROBE, *map(str, paths)], capture_output=True, text=True
+    )
     lines = result.stdout.split()
     counts = {lines[i]: int(lines[i + 1]) for i in range(0, len(lines) - 1, 2)}
     if result.returncode != 0:
         failed = lines[-1] if len(lines) % 2 else "?"
-        raise RuntimeError(f"PhysX could not cook {failed} (exit {result.returncode}): {result.stderr[-400:]}")
+        raise RuntimeError(
+            f"PhysX could not cook {failed} (exit {result.returncode}): {result.stderr[-400:]}"
+        )
     return counts
 
 
@@ -673,7 +762,11 @@ def build(args: Args) -> dict:
         raise SystemExit(f"unknown categories: {sorted(unknown)}")
     kept = []
     if args.only and manifest_path.is_file():
-        kept = [e for e in json.loads(manifest_path.read_text())["objects"] if e["category"] not in args.only]
+        kept = [
+            e
+            for e in json.loads(manifest_path.read_text())["objects"]
+            if e["category"] not in args.only
+        ]
     print(f"building {len(recipes)} categories into {out}")
     plans = []
     all_bases = []
@@ -706,14 +799,19 @@ def build(args: Args) -> dict:
         shutil.rmtree(stage, ignore_errors=True)
     entries += kept
     order = {r.category: i for i, r in enumerate(RECIPES)}
-    entries.sort(key=lambda e: (order.get(e["category"], len(order)), int(e["name"].rsplit("_", 1)[1])))
+    entries.sort(
+        key=lambda e: (order.get(e["category"], len(order)), int(e["name"].rsplit("_", 1)[1]))
+    )
     manifest = {
         "format": 1,
         "generator": "python -m maniskill_hybrid.tools.build",
         "seed": args.seed,
         "versions": {pkg: metadata.version(pkg) for pkg in ("coacd", "trimesh", "pybullet")},
         "splits": {s: sorted({e["category"] for e in entries if e["split"] == s}) for s in SPLITS},
-        "palettes": {"train": {k: list(v) for k, v in TRAIN_PALETTE.items()}, "unseen": {k: list(v) for k, v in UNSEEN_PALETTE.items()}},
+        "palettes": {
+            "train": {k: list(v) for k, v in TRAIN_PALETTE.items()},
+            "unseen": {k: list(v) for k, v in UNSEEN_PALETTE.items()},
+        },
         "licenses": {"parametric": PARAMETRIC_LICENSE, "pybullet_data": PYBULLET_LICENSE},
         "objects": entries,
     }
@@ -736,4 +834,3 @@ def main(args: Args) -> None:
 
 if __name__ == "__main__":
     main(tyro.cli(Args))
-

@@ -38,7 +38,9 @@ class Link:
     mass: float
     com: tuple[float, float, float]
     # Boxes as (min xyz, max xyz) in the link frame; cylinders as (radius, z0, z1).
-    boxes: list[tuple[tuple[float, float, float], tuple[float, float, float]]] = field(default_factory=list)
+    boxes: list[tuple[tuple[float, float, float], tuple[float, float, float]]] = field(
+        default_factory=list
+    )
     cylinders: list[tuple[float, float, float]] = field(default_factory=list)
     color: str = "white"
 
@@ -58,15 +60,40 @@ JOINTS = [
 # overlap at rest (adjacent links never collide in PhysX articulations).
 LINKS = [
     Link("link_base", 2.268, (0, 0, 0.0857), cylinders=[(0.095, 0.0, 0.18)], color="grey"),
-    Link("link1", 4.807, (0, 0.0138, -0.0206), boxes=[((-0.06, -0.06, -0.175), (0.06, 0.06, 0.06))],
-         cylinders=[(0.06, -0.06, 0.06)]),
-    Link("link2", 3.28, (0.3234, 0, 0.0076), boxes=[((0.0, -0.05, 0.0), (0.39, 0.05, 0.10))],
-         cylinders=[(0.06, 0.0, 0.11)]),
-    Link("link3", 2.237, (0.1288, 0.1134, 0.0098), boxes=[((-0.04, -0.045, -0.04), (0.19, 0.05, 0.05)),
-                                                          ((0.105, 0.05, -0.04), (0.19, 0.16, 0.05))]),
-    Link("link4", 2.041, (0.0003, -0.0383, -0.1019), boxes=[((-0.04, -0.04, -0.26), (0.04, 0.04, -0.03))],
-         cylinders=[(0.045, -0.03, 0.03)], color="grey"),
-    Link("link5", 1.385, (0, -0.0153, -0.0010), boxes=[((-0.04, -0.055, -0.045), (0.04, 0.04, 0.04))]),
+    Link(
+        "link1",
+        4.807,
+        (0, 0.0138, -0.0206),
+        boxes=[((-0.06, -0.06, -0.175), (0.06, 0.06, 0.06))],
+        cylinders=[(0.06, -0.06, 0.06)],
+    ),
+    Link(
+        "link2",
+        3.28,
+        (0.3234, 0, 0.0076),
+        boxes=[((0.0, -0.05, 0.0), (0.39, 0.05, 0.10))],
+        cylinders=[(0.06, 0.0, 0.11)],
+    ),
+    Link(
+        "link3",
+        2.237,
+        (0.1288, 0.1134, 0.0098),
+        boxes=[
+            ((-0.04, -0.045, -0.04), (0.19, 0.05, 0.05)),
+            ((0.105, 0.05, -0.04), (0.19, 0.16, 0.05)),
+        ],
+    ),
+    Link(
+        "link4",
+        2.041,
+        (0.0003, -0.0383, -0.1019),
+        boxes=[((-0.04, -0.04, -0.26), (0.04, 0.04, -0.03))],
+        cylinders=[(0.045, -0.03, 0.03)],
+        color="grey",
+    ),
+    Link(
+        "link5", 1.385, (0, -0.0153, -0.0010), boxes=[((-0.04, -0.055, -0.045), (0.04, 0.04, 0.04))]
+    ),
     Link("link6", 0.225, (0.0005, -0.0003, -0.0142), cylinders=[(0.04, -0.028, 0.0)], color="grey"),
 ]
 
@@ -78,8 +105,14 @@ def _box_inertia(mass: float, size: tuple[float, float, float]) -> tuple[float, 
 
 def _link_xml(link: Link) -> str:
     # Inertia of the bounding box of all shapes: a sound, positive-definite estimate.
-    lo = [min([b[0][i] for b in link.boxes] + [(-c[0] if i < 2 else c[1]) for c in link.cylinders]) for i in range(3)]
-    hi = [max([b[1][i] for b in link.boxes] + [(c[0] if i < 2 else c[2]) for c in link.cylinders]) for i in range(3)]
+    lo = [
+        min([b[0][i] for b in link.boxes] + [(-c[0] if i < 2 else c[1]) for c in link.cylinders])
+        for i in range(3)
+    ]
+    hi = [
+        max([b[1][i] for b in link.boxes] + [(c[0] if i < 2 else c[2]) for c in link.cylinders])
+        for i in range(3)
+    ]
     ixx, iyy, izz = _box_inertia(link.mass, tuple(h - lw for h, lw in zip(hi, lo)))
     parts = [
         f'  <link name="{link.name}">',
@@ -94,36 +127,53 @@ def _link_xml(link: Link) -> str:
         size = tuple(b - a for a, b in zip(lo_b, hi_b))
         parts += shape_xml(centre, f'<box size="{fmt(size)}"/>', link.color)
     for radius, z0, z1 in link.cylinders:
-        parts += shape_xml((0, 0, (z0 + z1) / 2), f'<cylinder radius="{radius}" length="{z1 - z0:.6g}"/>', link.color)
+        parts += shape_xml(
+            (0, 0, (z0 + z1) / 2),
+            f'<cylinder radius="{radius}" length="{z1 - z0:.6g}"/>',
+            link.color,
+        )
     parts.append("  </link>")
     return "\n".join(parts)
 
 
 def _joint_xml(name: str, joint: Joint, effort: float, speed: float) -> str:
-    return "\n".join([
-        f'  <joint name="{name}" type="revolute">',
-        f'    <parent link="{joint.parent}"/>',
-        f'    <child link="{joint.child}"/>',
-        f'    <origin xyz="{fmt(joint.xyz)}" rpy="{fmt(joint.rpy)}"/>',
-        '    <axis xyz="0 0 1"/>',
-        f'    <limit lower="{joint.lower}" upper="{joint.upper}" effort="{effort}" velocity="{speed}"/>',
-        "  </joint>",
-    ])
+    return "\n".join(
+        [
+            f'  <joint name="{name}" type="revolute">',
+            f'    <parent link="{joint.parent}"/>',
+            f'    <child link="{joint.child}"/>',
+            f'    <origin xyz="{fmt(joint.xyz)}" rpy="{fmt(joint.rpy)}"/>',
+            '    <axis xyz="0 0 1"/>',
+            f'    <limit lower="{joint.lower}" upper="{joint.upper}" effort="{effort}" velocity="{speed}"/>',
+            "  </joint>",
+        ]
+    )
 
 
 def build_urdf() -> str:
     """The full URDF text: base, six links, cup and tip."""
-    materials = "\n".join([
-        '  <material name="white"><color rgba="0.92 0.92 0.90 1"/></material>',
-        '  <material name="grey"><color rgba="0.55 0.56 0.58 1"/></material>',
-        CUP_MATERIALS,
-    ])
+    materials = "\n".join(
+        [
+            '  <material name="white"><color rgba="0.92 0.92 0.90 1"/></material>',
+            '  <material name="grey"><color rgba="0.55 0.56 0.58 1"/></material>',
+            CUP_MATERIALS,
+        ]
+    )
     joints = zip(UF850_JOINTS, JOINTS, UF850_EFFORT, UF850_SPEED, strict=True)
     body = [_link_xml(link) for link in LINKS] + [_joint_xml(*joint) for joint in joints]
-    return "\n".join(['<?xml version="1.0"?>',
-                      "<!-- Generated by maniskill_hybrid/tools/build_uf850_urdf.py; do not edit. -->",
-                      "<!-- Kinematics from UFACTORY's public xarm_ros2 description (BSD-3). -->",
-                      '<robot name="uf850_suction">', materials, *body, cup_xml("link6"), "</robot>", ""])
+    return "\n".join(
+        [
+            '<?xml version="1.0"?>',
+            "<!-- Generated by maniskill_hybrid/tools/build_uf850_urdf.py; do not edit. -->",
+            "<!-- Kinematics from UFACTORY's public xarm_ros2 description (BSD-3). -->",
+            '<robot name="uf850_suction">',
+            materials,
+            *body,
+            cup_xml("link6"),
+            "</robot>",
+            "",
+        ]
+    )
 
 
 def main() -> None:

@@ -143,7 +143,9 @@ def _bottle(r):
 
 
 def _bowl(r):
-    return S.inverted_bowl(u(r, 4.5, 6.5) * CM, u(r, 3, 4.5) * CM, u(r, 0.4, 0.6) * CM, u(r, 1.8, 2.5) * CM)
+    return S.inverted_bowl(
+        u(r, 4.5, 6.5) * CM, u(r, 3, 4.5) * CM, u(r, 0.4, 0.6) * CM, u(r, 1.8, 2.5) * CM
+    )
 
 
 def _tri_prism(r):
@@ -191,12 +193,16 @@ def _dome(r):
 
 def _star(r):
     outer = u(r, 4, 6)
-    return S.star_plate(int(r.choice([5, 6])), outer * CM, outer * u(r, 0.45, 0.55) * CM, u(r, 2, 3) * CM)
+    return S.star_plate(
+        int(r.choice([5, 6])), outer * CM, outer * u(r, 0.45, 0.55) * CM, u(r, 2, 3) * CM
+    )
 
 
 def _gear(r):
     root = u(r, 3, 4.2)
-    return S.gear_plate(int(r.choice([8, 10, 12])), root * CM, (root + u(r, 0.6, 1.0)) * CM, u(r, 2, 3) * CM)
+    return S.gear_plate(
+        int(r.choice([8, 10, 12])), root * CM, (root + u(r, 0.6, 1.0)) * CM, u(r, 2, 3) * CM
+    )
 
 
 def _arch(r):
@@ -207,12 +213,16 @@ def _arch(r):
 
 def _spool(r):
     flange = u(r, 3, 4.5)
-    return S.spool(flange * CM, flange * u(r, 0.5, 0.65) * CM, u(r, 4.5, 8) * CM, u(r, 0.8, 1.2) * CM)
+    return S.spool(
+        flange * CM, flange * u(r, 0.5, 0.65) * CM, u(r, 4.5, 8) * CM, u(r, 0.8, 1.2) * CM
+    )
 
 
 def _crescent(r):
     radius = u(r, 4, 5.5)
-    return S.crescent_plate(radius * CM, radius * u(r, 0.8, 0.9) * CM, radius * u(r, 0.55, 0.75) * CM, u(r, 2, 3) * CM)
+    return S.crescent_plate(
+        radius * CM, radius * u(r, 0.8, 0.9) * CM, radius * u(r, 0.55, 0.75) * CM, u(r, 2, 3) * CM
+    )
 
 
 def _p(category, split, make, fn, **kw) -> Parametric:
@@ -243,19 +253,51 @@ RECIPES: tuple[Recipe, ...] = (
     _p("stairs", "train", _stairs, "stairs"),
     _p("pyramid", "train", _pyramid, "pyramid_frustum"),
     _p("dome", "train", _dome, "dome"),
-    _m("duck", "train", "duck.obj", size=(0.085,), keep_texture=True, pose="likely", friction=(0.6, 1.2)),
+    _m(
+        "duck",
+        "train",
+        "duck.obj",
+        size=(0.085,),
+        keep_texture=True,
+        pose="likely",
+        friction=(0.6, 1.2),
+    ),
     _m("bunny", "train", "bunny.obj", size=(0.085,), pose="likely"),
     _m("mug", "train", "objects/mug.obj", size=(0.10,), density=DENSITY_HOLLOW),
     _m(
-        "soccer_ball", "train", "soccerball.obj", size=(0.07,), pose="likely", density=DENSITY_HOLLOW,
-        friction=(0.6, 1.2), hull_vertices=32,
+        "soccer_ball",
+        "train",
+        "soccerball.obj",
+        size=(0.07,),
+        pose="likely",
+        density=DENSITY_HOLLOW,
+        friction=(0.6, 1.2),
+        hull_vertices=32,
     ),
     _m("lego", "train", "lego/lego.obj", size=(0.064,), friction=(0.3, 0.8)),
-    _m("jenga", "train", "jenga/jenga.obj", size=(0.075, 0.025, 0.015), pose="as_is", friction=(0.35, 0.8)),
-    _m("domino", "train", "domino/domino.obj", size=(0.05, 0.025, 0.01), keep_texture=True, friction=(0.35, 0.8)),
     _m(
-        "blob", "train", *(f"random_urdfs/{k:03d}/{k:03d}.obj" for k in (3, 13, 28, 40, 55, 66)),
-        count=1, size=(0.09,), size_jitter=0.12,
+        "jenga",
+        "train",
+        "jenga/jenga.obj",
+        size=(0.075, 0.025, 0.015),
+        pose="as_is",
+        friction=(0.35, 0.8),
+    ),
+    _m(
+        "domino",
+        "train",
+        "domino/domino.obj",
+        size=(0.05, 0.025, 0.01),
+        keep_texture=True,
+        friction=(0.35, 0.8),
+    ),
+    _m(
+        "blob",
+        "train",
+        *(f"random_urdfs/{k:03d}/{k:03d}.obj" for k in (3, 13, 28, 40, 55, 66)),
+        count=1,
+        size=(0.09,),
+        size_jitter=0.12,
     ),
     # ----------------------------------------------------------------------------- unseen
     _p("star", "unseen", _star, "star_plate"),
@@ -266,6 +308,12 @@ RECIPES: tuple[Recipe, ...] = (
     _m("teddy", "unseen", "teddy2_VHACD_CHs.obj", size=(0.10,), pose="likely", friction=(0.7, 1.2)),
     _m("torus", "unseen", "torus/torus_textured.obj", size=(0.09,), pose="likely"),
     _m("shape_sorter", "unseen", "toys/shape_sorter.obj", size=(0.075,), density=DENSITY_HOLLOW),
-    _m("concave_box", "unseen", "toys/concave_box.obj", size=(0.11, 0.11, 0.03), density=DENSITY_HOLLOW),
+    _m(
+        "concave_box",
+        "unseen",
+        "toys/concave_box.obj",
+        size=(0.11, 0.11, 0.03),
+        density=DENSITY_HOLLOW,
+    ),
     _m("tray", "unseen", "tray/tray_textured.obj", size=(0.14,), density=DENSITY_HOLLOW),
 )

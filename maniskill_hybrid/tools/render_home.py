@@ -37,10 +37,22 @@ def render_home(robot: str, seed: int = 0) -> np.ndarray:
     """One RGB frame [H, W, 3] of ``robot`` in its home pose."""
     import maniskill_hybrid  # noqa: F401  (registers the tasks)
 
-    camera = dict(pose=sapien_utils.look_at(eye=CAMERA_EYE, target=CAMERA_TARGET), width=480, height=480, fov=0.9)
-    env = gym.make("HybridReach-v1", robot_uids=robot, obs_mode="state", sim_backend="physx_cpu",
-                   render_backend="cpu", render_mode="rgb_array", robot_init_qpos_noise=0.0,
-                   human_render_camera_configs=camera)
+    camera = dict(
+        pose=sapien_utils.look_at(eye=CAMERA_EYE, target=CAMERA_TARGET),
+        width=480,
+        height=480,
+        fov=0.9,
+    )
+    env = gym.make(
+        "HybridReach-v1",
+        robot_uids=robot,
+        obs_mode="state",
+        sim_backend="physx_cpu",
+        render_backend="cpu",
+        render_mode="rgb_array",
+        robot_init_qpos_noise=0.0,
+        human_render_camera_configs=camera,
+    )
     env.reset(seed=seed)
     frame = env.render()
     env.close()

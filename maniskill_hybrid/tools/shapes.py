@@ -135,18 +135,26 @@ def cylinder(radius: float, height: float, sections: int = 40) -> trimesh.Trimes
 def capsule_lying(radius: float, length: float) -> trimesh.Trimesh:
     """A capsule lying along x; ``length`` is its total length."""
     sections = 16
-    mesh = trimesh.creation.capsule(height=length - 2 * radius, radius=radius, count=[sections, sections])
+    mesh = trimesh.creation.capsule(
+        height=length - 2 * radius, radius=radius, count=[sections, sections]
+    )
     mesh.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))
     # half a section about the axis: it rests on a flat facet, not on a ridge it would roll off
     mesh.apply_transform(trimesh.transformations.rotation_matrix(np.pi / sections, [1, 0, 0]))
     return mesh
 
 
-def frustum(bottom_radius: float, top_radius: float, height: float, sections: int = 40) -> trimesh.Trimesh:
+def frustum(
+    bottom_radius: float, top_radius: float, height: float, sections: int = 40
+) -> trimesh.Trimesh:
     ring = circle(1.0, sections)
     return convex(
-        np.vstack([np.column_stack([bottom_radius * ring, np.zeros(sections)]),
-                   np.column_stack([top_radius * ring, np.full(sections, height)])])
+        np.vstack(
+            [
+                np.column_stack([bottom_radius * ring, np.zeros(sections)]),
+                np.column_stack([top_radius * ring, np.full(sections, height)]),
+            ]
+        )
     )
 
 
@@ -163,14 +171,23 @@ def wedge(length: float, width: float, low: float, high: float) -> trimesh.Trime
 def pyramid_frustum(bottom: float, top: float, height: float) -> trimesh.Trimesh:
     b, t = bottom / 2, top / 2
     corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=np.float64)
-    return convex(np.vstack([np.column_stack([b * corners, np.zeros(4)]), np.column_stack([t * corners, np.full(4, height)])]))
+    return convex(
+        np.vstack(
+            [
+                np.column_stack([b * corners, np.zeros(4)]),
+                np.column_stack([t * corners, np.full(4, height)]),
+            ]
+        )
+    )
 
 
 def dome(radius: float, height: float, sections: int = 40) -> trimesh.Trimesh:
     """A spherical cap of base ``radius`` and ``height``, flat side down."""
     sphere_r = (radius**2 + height**2) / (2 * height)
     angles = np.linspace(np.arcsin(radius / sphere_r), 0, 12)
-    profile = [(0.0, 0.0)] + [(sphere_r * np.sin(a), height - sphere_r + sphere_r * np.cos(a)) for a in angles]
+    profile = [(0.0, 0.0)] + [
+        (sphere_r * np.sin(a), height - sphere_r + sphere_r * np.cos(a)) for a in angles
+    ]
     profile[-1] = (0.0, height)
     return revolve(np.asarray(profile), sections)
 
@@ -185,7 +202,19 @@ def t_plate(bar: float, stem: float, t: float, height: float) -> trimesh.Trimesh
     h = bar / 2
     s = t / 2
     return extrude(
-        np.array([[-s, 0], [s, 0], [s, stem], [h, stem], [h, stem + t], [-h, stem + t], [-h, stem], [-s, stem]]), height
+        np.array(
+            [
+                [-s, 0],
+                [s, 0],
+                [s, stem],
+                [h, stem],
+                [h, stem + t],
+                [-h, stem + t],
+                [-h, stem],
+                [-s, stem],
+            ]
+        ),
+        height,
     )
 
 
@@ -193,7 +222,19 @@ def u_plate(width: float, depth: float, t: float, height: float) -> trimesh.Trim
     """A U-shaped plate lying flat, open towards +y."""
     w = width / 2
     return extrude(
-        np.array([[-w, 0], [w, 0], [w, depth], [w - t, depth], [w - t, t], [-w + t, t], [-w + t, depth], [-w, depth]]), height
+        np.array(
+            [
+                [-w, 0],
+                [w, 0],
+                [w, depth],
+                [w - t, depth],
+                [w - t, t],
+                [-w + t, t],
+                [-w + t, depth],
+                [-w, depth],
+            ]
+        ),
+        height,
     )
 
 
@@ -201,7 +242,22 @@ def cross_plate(span: float, t: float, height: float) -> trimesh.Trimesh:
     """A plus-shaped plate lying flat."""
     a, s = span / 2, t / 2
     return extrude(
-        np.array([[s, -a], [s, -s], [a, -s], [a, s], [s, s], [s, a], [-s, a], [-s, s], [-a, s], [-a, -s], [-s, -s], [-s, -a]]),
+        np.array(
+            [
+                [s, -a],
+                [s, -s],
+                [a, -s],
+                [a, s],
+                [s, s],
+                [s, a],
+                [-s, a],
+                [-s, s],
+                [-a, s],
+                [-a, -s],
+                [-s, -s],
+                [-s, -a],
+            ]
+        ),
         height,
     )
 
@@ -215,18 +271,32 @@ def stairs(steps: int, run: float, rise: float, width: float) -> trimesh.Trimesh
     return extrude_side(profile, width)
 
 
-def bottle(radius: float, height: float, neck_radius: float, neck_height: float, sections: int = 40) -> trimesh.Trimesh:
+def bottle(
+    radius: float, height: float, neck_radius: float, neck_height: float, sections: int = 40
+) -> trimesh.Trimesh:
     """An upright bottle: a body with rounded shoulders and a neck with a flat cap."""
     body = height - neck_height
     shoulder = min(radius - neck_radius, 0.35 * body)
     profile = [(0.0, 0.0), (radius * 0.92, 0.0), (radius, radius * 0.08), (radius, body - shoulder)]
     for a in np.linspace(0, np.pi / 2, 7)[1:]:
-        profile.append((neck_radius + (radius - neck_radius) * np.cos(a), body - shoulder + shoulder * np.sin(a)))
-    profile += [(neck_radius, height - 0.004), (neck_radius * 1.08, height - 0.002), (neck_radius * 1.08, height), (0.0, height)]
+        profile.append(
+            (
+                neck_radius + (radius - neck_radius) * np.cos(a),
+                body - shoulder + shoulder * np.sin(a),
+            )
+        )
+    profile += [
+        (neck_radius, height - 0.004),
+        (neck_radius * 1.08, height - 0.002),
+        (neck_radius * 1.08, height),
+        (0.0, height),
+    ]
     return revolve(np.asarray(profile), sections)
 
 
-def inverted_bowl(radius: float, height: float, wall: float, foot_radius: float, sections: int = 40) -> trimesh.Trimesh:
+def inverted_bowl(
+    radius: float, height: float, wall: float, foot_radius: float, sections: int = 40
+) -> trimesh.Trimesh:
     """A bowl turned upside down (its flat foot on top, for the suction cup), hollow below."""
     inner_r, inner_h = radius - wall, height - wall
     inner = [(inner_r * np.cos(a), inner_h * np.sin(a)) for a in np.linspace(np.pi / 2, 0, 10)]
@@ -237,10 +307,21 @@ def inverted_bowl(radius: float, height: float, wall: float, foot_radius: float,
     return revolve(np.asarray(profile), sections)
 
 
-def spool(flange_radius: float, core_radius: float, height: float, flange: float, sections: int = 40) -> trimesh.Trimesh:
+def spool(
+    flange_radius: float, core_radius: float, height: float, flange: float, sections: int = 40
+) -> trimesh.Trimesh:
     """A thread spool standing upright: two flanges joined by a narrower core."""
     f, c = flange_radius, core_radius
-    profile = [(0, 0), (f, 0), (f, flange), (c, flange), (c, height - flange), (f, height - flange), (f, height), (0, height)]
+    profile = [
+        (0, 0),
+        (f, 0),
+        (f, flange),
+        (c, flange),
+        (c, height - flange),
+        (f, height - flange),
+        (f, height),
+        (0, height),
+    ]
     return revolve(np.asarray(profile, dtype=np.float64), sections)
 
 
@@ -261,7 +342,9 @@ def gear_plate(teeth: int, root: float, tip: float, height: float) -> trimesh.Tr
     return extrude(np.asarray(pts), height)
 
 
-def crescent_plate(radius: float, cut_radius: float, offset: float, height: float, count: int = 40) -> trimesh.Trimesh:
+def crescent_plate(
+    radius: float, cut_radius: float, offset: float, height: float, count: int = 40
+) -> trimesh.Trimesh:
     """A disc of ``radius`` minus a disc of ``cut_radius`` centred ``offset`` along +x."""
     # Intersection of the circles x^2 + y^2 = R^2 and (x - d)^2 + y^2 = r^2.
     R, r, d = radius, cut_radius, offset
@@ -269,15 +352,24 @@ def crescent_plate(radius: float, cut_radius: float, offset: float, height: floa
     y = np.sqrt(R**2 - x**2)
     outer_a = np.arctan2(y, x)
     inner_a = np.arctan2(y, x - d)
-    outer = [(R * np.cos(a), R * np.sin(a)) for a in np.linspace(outer_a, 2 * np.pi - outer_a, count)]
+    outer = [
+        (R * np.cos(a), R * np.sin(a)) for a in np.linspace(outer_a, 2 * np.pi - outer_a, count)
+    ]
     # back along the cut circle through its far side (angle pi), which lies inside the disc
-    inner = [(d + r * np.cos(a), r * np.sin(a)) for a in np.linspace(2 * np.pi - inner_a, inner_a, count)[1:-1]]
+    inner = [
+        (d + r * np.cos(a), r * np.sin(a))
+        for a in np.linspace(2 * np.pi - inner_a, inner_a, count)[1:-1]
+    ]
     return extrude(np.asarray(outer + inner), height)
 
 
-def arch(width: float, height: float, depth: float, opening: float, count: int = 16) -> trimesh.Trimesh:
+def arch(
+    width: float, height: float, depth: float, opening: float, count: int = 16
+) -> trimesh.Trimesh:
     """A bridge-like block along x standing on two legs, a round opening under a flat top."""
     w, r = width / 2, opening / 2
     arc = [(r * np.cos(a), r * np.sin(a)) for a in np.linspace(0, np.pi, count)]
-    profile = [(-w, 0.0), (-r, 0.0)] + arc[::-1][1:-1] + [(r, 0.0), (w, 0.0), (w, height), (-w, height)]
+    profile = (
+        [(-w, 0.0), (-r, 0.0)] + arc[::-1][1:-1] + [(r, 0.0), (w, 0.0), (w, height), (-w, height)]
+    )
     return extrude_side(np.asarray(profile), depth)

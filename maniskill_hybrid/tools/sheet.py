@@ -43,7 +43,9 @@ def _scene() -> tuple[sapien.Scene, sapien.render.RenderCameraComponent]:
     scene.add_directional_light([0.4, 0.6, -1.0], [0.75, 0.75, 0.75])
     scene.add_directional_light([-0.5, -0.3, -0.6], [0.25, 0.25, 0.25])
     ground = scene.create_actor_builder()
-    ground.add_box_visual(half_size=[2, 2, 0.005], material=sapien.render.RenderMaterial(base_color=[*BACKGROUND, 1]))
+    ground.add_box_visual(
+        half_size=[2, 2, 0.005], material=sapien.render.RenderMaterial(base_color=[*BACKGROUND, 1])
+    )
     ground.initial_pose = sapien.Pose([0, 0, -0.005])
     ground.build_static(name="ground")
     camera = scene.add_camera("sheet", TILE[0], TILE[1], 0.55, 0.01, 10.0)
@@ -72,7 +74,9 @@ def render_category(scene, camera, specs: list[ObjectSpec]) -> np.ndarray:
     reach = max(total / aspect, height * 1.6, depth) / (2 * np.tan(0.55 / 2)) + depth / 2 + 0.03
     pitch = np.radians(35)
     target = np.array([0, 0, height * 0.35])
-    eye = reach * np.array([-np.cos(pitch) * np.sin(YAW), -np.cos(pitch) * np.cos(YAW), np.sin(pitch)])
+    eye = reach * np.array(
+        [-np.cos(pitch) * np.sin(YAW), -np.cos(pitch) * np.cos(YAW), np.sin(pitch)]
+    )
     camera.entity.set_pose(look_at(target + eye, target))
     scene.update_render()
     camera.take_picture()

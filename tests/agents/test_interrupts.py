@@ -28,7 +28,12 @@ TRAIN = [sys.executable, "-m", "hybrid_agents.train", "--env-id", "HybridToyReac
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_saves_a_checkpoint_and_exits_cleanly(tmp_path: Path, sig: signal.Signals) -> None:
     run_dir = tmp_path / "run"
-    proc = subprocess.Popen([*TRAIN, "--run-dir", str(run_dir)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [*TRAIN, "--run-dir", str(run_dir)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.time() + 120
     while time.time() < deadline and not (run_dir / CSV_NAME).exists():  # training has begun
         time.sleep(0.2)
@@ -55,7 +60,10 @@ def test_folder_with_results_but_no_checkpoint_is_refused(tmp_path: Path) -> Non
 
 def test_second_training_on_one_folder_is_refused(tmp_path: Path) -> None:
     run_dir = tmp_path / "run"
-    with RunFolderLock(run_dir), pytest.raises(RunFolderBusyError, match="in use by a training run"):
+    with (
+        RunFolderLock(run_dir),
+        pytest.raises(RunFolderBusyError, match="in use by a training run"),
+    ):
         train(tiny_config(run_dir))
     assert not (run_dir / CSV_NAME).exists()
     train(tiny_config(run_dir, total_env_steps=100))  # free again once the holder is gone

@@ -60,7 +60,9 @@ def test_train_and_evaluate_hybrid_reach(robot_tasks: None, tmp_path: Path) -> N
     assert sum(c["episodes"] for c in by_category.values()) == 2
     assert {e["category"] for e in written["episodes"]} == set(by_category)
     assert set(written["funnel"]) == {"approached"}
-    assert {"reward_approach", "reward_collision"} <= {f"reward_{k}" for k in written["episodes"][0]["reward_terms"]}
+    assert {"reward_approach", "reward_collision"} <= {
+        f"reward_{k}" for k in written["episodes"][0]["reward_terms"]
+    }
     assert (run / "stage_funnel.png").exists()
 
 

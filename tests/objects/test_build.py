@@ -25,15 +25,24 @@ def test_seeded_build_reproduces_the_committed_files(tmp_path):
     for entry in rebuilt:
         assert entry == committed[entry["name"]]
         for key in ("visual", "collision"):
-            assert (out / entry[key]).read_bytes() == (ASSET_ROOT / entry[key]).read_bytes(), entry[key]
+            assert (out / entry[key]).read_bytes() == (ASSET_ROOT / entry[key]).read_bytes(), entry[
+                key
+            ]
 
 
 def test_ear_clipping_keeps_the_area_of_a_concave_polygon():
-    star = np.array([[np.cos(a) * r, np.sin(a) * r] for a, r in zip(np.linspace(0, 2 * np.pi, 10, endpoint=False), [1, 0.4] * 5)])
+    star = np.array(
+        [
+            [np.cos(a) * r, np.sin(a) * r]
+            for a, r in zip(np.linspace(0, 2 * np.pi, 10, endpoint=False), [1, 0.4] * 5)
+        ]
+    )
     triangles = shapes.triangulate(star)
     assert len(triangles) == len(star) - 2
     a, b, c = (star[triangles[:, i]] for i in range(3))
-    areas = 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+    areas = 0.5 * (
+        (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    )
     assert (areas > 0).all()
     assert np.isclose(areas.sum(), shapes._signed_area(star))
 

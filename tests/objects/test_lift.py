@@ -18,7 +18,17 @@ from maniskill_hybrid.tasks.base import FAIL_REASONS
 
 from .conftest import make
 
-SAMPLE = ("box_1", "bottle_0", "mug_1", "duck_0", "l_beam_2", "teddy_0", "torus_1", "star_0", "spool_2")
+SAMPLE = (
+    "box_1",
+    "bottle_0",
+    "mug_1",
+    "duck_0",
+    "l_beam_2",
+    "teddy_0",
+    "torus_1",
+    "star_0",
+    "spool_2",
+)
 SEEDS = (1, 2)
 
 

@@ -78,7 +78,11 @@ def test_corrupt_visual_names_the_file(tmp_path):
 def test_corrupt_collision_names_the_file(tmp_path, damage):
     data, entries = copy_library(tmp_path, ["mug_0"])
     path = tmp_path / entries[0]["collision"]
-    path.write_bytes(b"ply\nformat binary_little_endian 1.0\nend_header\n" if damage == "empty" else b"\x00garbage")
+    path.write_bytes(
+        b"ply\nformat binary_little_endian 1.0\nend_header\n"
+        if damage == "empty"
+        else b"\x00garbage"
+    )
     spec = load_manifest(tmp_path / "manifest.json")[0]
     scene = sapien.Scene()
     with pytest.raises(AssetError, match=entries[0]["collision"]):

@@ -41,7 +41,12 @@ def test_files_exist_and_stay_small(manifest):
     total = sum(f.stat().st_size for f in ASSET_ROOT.rglob("*") if f.is_file())
     assert total < 30e6, f"object library is {total / 1e6:.1f} MB"
     referenced = {entry[k] for entry in manifest["objects"] for k in ("visual", "collision")}
-    on_disk = {p.relative_to(ASSET_ROOT).as_posix() for s in SPLITS for p in (ASSET_ROOT / s).rglob("*") if p.is_file()}
+    on_disk = {
+        p.relative_to(ASSET_ROOT).as_posix()
+        for s in SPLITS
+        for p in (ASSET_ROOT / s).rglob("*")
+        if p.is_file()
+    }
     assert on_disk == referenced, "stray or missing files under train/ or unseen/"
     for split in SPLITS:
         assert (ASSET_ROOT / f"{split}.png").is_file(), "contact sheet missing"
@@ -65,7 +70,9 @@ def test_sources_and_licences(manifest):
         if e["source"].startswith("pybullet_data"):
             assert e["license"].startswith("zlib"), e["name"]
         else:
-            assert e["source"].startswith("trimesh parametric") and e["license"].startswith("MIT"), e["name"]
+            assert e["source"].startswith("trimesh parametric") and e["license"].startswith(
+                "MIT"
+            ), e["name"]
     assert any(e["source"].startswith("pybullet_data") for e in manifest["objects"])
 
 
@@ -100,14 +107,20 @@ def test_splits_look_different(manifest):
     train_rgb = np.array(list(TRAIN_PALETTE.values()))
     for rgb in UNSEEN_PALETTE.values():
         assert np.linalg.norm(train_rgb - rgb, axis=1).min() > 0.2, rgb
-    sources = {e["category"] for e in by_split(manifest, "train") if e["look"]["pattern"] == "source_texture"}
+    sources = {
+        e["category"]
+        for e in by_split(manifest, "train")
+        if e["look"]["pattern"] == "source_texture"
+    }
     assert sources <= {"duck", "domino"}
 
 
 def test_repo_root_assets_link():
     link = REPO / "assets"
     assert link.is_symlink() and os.readlink(link) == "maniskill_hybrid/assets"
-    assert (link / "objects" / "manifest.json").resolve() == (ASSET_ROOT / "manifest.json").resolve()
+    assert (link / "objects" / "manifest.json").resolve() == (
+        ASSET_ROOT / "manifest.json"
+    ).resolve()
 
 
 @pytest.mark.parametrize("split", SPLITS)

@@ -25,7 +25,9 @@ def source_tree(tmp_path_factory) -> Path:
     for name in ("pyproject.toml", "README.md"):
         shutil.copy(REPO / name, src / name)
     for package in ("maniskill_hybrid", "hybrid_agents"):
-        shutil.copytree(REPO / package, src / package, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        shutil.copytree(
+            REPO / package, src / package, ignore=shutil.ignore_patterns("__pycache__", "*.pyc")
+        )
     return src
 
 
@@ -37,7 +39,10 @@ def expected_files() -> list[str]:
 
 def test_wheel_contains_the_library(source_tree, tmp_path):
     out = tmp_path / "wheel"
-    subprocess.run(PIP + ["wheel", "--no-deps", "--no-build-isolation", str(source_tree), "-w", str(out)], check=True)
+    subprocess.run(
+        PIP + ["wheel", "--no-deps", "--no-build-isolation", str(source_tree), "-w", str(out)],
+        check=True,
+    )
     (wheel,) = out.glob("maniskill_hybrid-*.whl")
     with zipfile.ZipFile(wheel) as archive:
         names = set(archive.namelist())
@@ -52,7 +57,17 @@ def test_editable_install_finds_the_library(source_tree, tmp_path):
     prefix = tmp_path / "prefix"
     subprocess.run(
         # --ignore-installed: without it pip uninstalls the venv's own install of this project first.
-        PIP + ["install", "--no-deps", "--no-build-isolation", "--ignore-installed", "--prefix", str(prefix), "-e", str(source_tree)],
+        PIP
+        + [
+            "install",
+            "--no-deps",
+            "--no-build-isolation",
+            "--ignore-installed",
+            "--prefix",
+            str(prefix),
+            "-e",
+            str(source_tree),
+        ],
         check=True,
     )
     site = sysconfig.get_path("purelib", vars={"base": str(prefix), "platbase": str(prefix)})
@@ -66,10 +81,15 @@ def test_editable_install_finds_the_library(source_tree, tmp_path):
     )
     result = subprocess.run(
         [sys.executable, "-S", "-c", probe, site, sysconfig.get_path("purelib")],
-        cwd=tmp_path, capture_output=True, text=True, check=True,
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        check=True,
     )
     root, counts = result.stdout.split("\n")[:2]
     assert Path(root) == source_tree / "maniskill_hybrid" / "assets" / "objects"
     objects = json.loads(MANIFEST.read_text())["objects"]
-    assert [int(c) for c in counts.split()] == [sum(e["split"] == s for e in objects) for s in ("train", "unseen")]
+    assert [int(c) for c in counts.split()] == [
+        sum(e["split"] == s for e in objects) for s in ("train", "unseen")
+    ]
     assert ASSET_ROOT.is_dir()

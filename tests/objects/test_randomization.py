@@ -37,7 +37,9 @@ def test_default_pool_is_the_whole_split(train_env):
     pool = train_env.unwrapped.pool
     specs = load_catalog("train")
     assert pool.pool_size == len(specs)
-    assert sorted(pool.spec_of(0, k).name for k in range(pool.pool_size)) == sorted(s.name for s in specs)
+    assert sorted(pool.spec_of(0, k).name for k in range(pool.pool_size)) == sorted(
+        s.name for s in specs
+    )
 
 
 def test_every_category_is_a_target_within_500_resets(train_env):

@@ -111,10 +111,14 @@ def test_full_command_moves_each_joint_at_its_speed_limit(arm_env, arm):
         target = float(base.agent.controller._target_qpos[0, joint])
         assert target == pytest.approx(start[joint] + 4 * vmax[joint] * dt, abs=1e-5)
         moved = float(base.agent.robot.get_qpos()[0, joint]) - start[joint]
-        assert moved == pytest.approx(4 * vmax[joint] * dt, abs=0.1 * vmax[joint])  # lag < 0.1 s of motion
+        assert moved == pytest.approx(
+            4 * vmax[joint] * dt, abs=0.1 * vmax[joint]
+        )  # lag < 0.1 s of motion
 
 
-def _reach(model, tip_index: int, q: np.ndarray, target: np.ndarray, limits: np.ndarray, margin: float):
+def _reach(
+    model, tip_index: int, q: np.ndarray, target: np.ndarray, limits: np.ndarray, margin: float
+):
     """Damped least squares toward ``target`` with the cup pointing down, joints kept in limits."""
     for _ in range(300):
         model.compute_forward_kinematics(q)
@@ -143,11 +147,24 @@ def test_base_placement_reaches_the_whole_workspace(arm_env, arm):
     for dx in (-1, 1):
         for dy in (-1, 1):
             for z in (0.01, 0.4):
-                world = np.array([cfg.spawn_center[0] + dx * cfg.spawn_half_size[0],
-                                  cfg.spawn_center[1] + dy * cfg.spawn_half_size[1], z])
-                q, error = _reach(model, tip_index, np.asarray(ROBOTS[arm].home_qpos, np.float64),
-                                  world - np.asarray(cfg.base_pose), limits, base.joint_limit_margin + 0.05)
-                assert error < 1e-3, f"{arm} cannot reach {world.round(3)} pointing down (error {error:.4f})"
+                world = np.array(
+                    [
+                        cfg.spawn_center[0] + dx * cfg.spawn_half_size[0],
+                        cfg.spawn_center[1] + dy * cfg.spawn_half_size[1],
+                        z,
+                    ]
+                )
+                q, error = _reach(
+                    model,
+                    tip_index,
+                    np.asarray(ROBOTS[arm].home_qpos, np.float64),
+                    world - np.asarray(cfg.base_pose),
+                    limits,
+                    base.joint_limit_margin + 0.05,
+                )
+                assert error < 1e-3, (
+                    f"{arm} cannot reach {world.round(3)} pointing down (error {error:.4f})"
+                )
 
 
 @pytest.mark.gpu
@@ -157,13 +174,17 @@ def test_gpu_many_envs(arm):
     """physx_cuda with kinematic suction: batched reset, steps and state round trip per arm."""
     import gymnasium as gym
 
-    env = gym.make("HybridPut-v1", robot_uids=arm, num_envs=8, obs_mode="state", sim_backend="physx_cuda")
+    env = gym.make(
+        "HybridPut-v1", robot_uids=arm, num_envs=8, obs_mode="state", sim_backend="physx_cuda"
+    )
     obs, _ = env.reset(seed=0)
     base = env.unwrapped
     assert base.suction.mode == "kinematic" and obs.shape[0] == 8
     for _ in range(5):
-        action = {"joint_vel": torch.zeros(8, DOF[arm], device=base.device),
-                  "suction": torch.ones(8, dtype=torch.long, device=base.device)}
+        action = {
+            "joint_vel": torch.zeros(8, DOF[arm], device=base.device),
+            "suction": torch.ones(8, dtype=torch.long, device=base.device),
+        }
         obs, reward, terminated, truncated, info = env.step(action)
     assert torch.isfinite(obs).all() and reward.shape == (8,)
     assert not info["self_collision"].any()

@@ -32,16 +32,22 @@ def test_committed_description_matches_generator(arm):
     srdf = path.with_suffix(".srdf")
     assert (srdf.read_text() if srdf.exists() else None) == desc.srdf, hint
     assert (path.parent / "LICENSE").read_text() == desc.notice, hint
-    committed = sorted(p.relative_to(path.parent).as_posix() for p in (path.parent / "meshes").iterdir())
+    committed = sorted(
+        p.relative_to(path.parent).as_posix() for p in (path.parent / "meshes").iterdir()
+    )
     assert committed == sorted(desc.meshes), hint
     for dst, src in desc.meshes.items():
-        assert (path.parent / dst).read_bytes() == src.read_bytes(), f"{arm}/{dst} differs from its source; {hint}"
+        assert (path.parent / dst).read_bytes() == src.read_bytes(), (
+            f"{arm}/{dst} differs from its source; {hint}"
+        )
 
 
 def _limits(urdf_text: str, joints) -> tuple[list[float], list[float]]:
     root = ET.fromstring(urdf_text)
     by_name = {j.get("name"): j.find("limit") for j in root.iter("joint")}
-    return [float(by_name[j].get("velocity")) for j in joints], [float(by_name[j].get("effort")) for j in joints]
+    return [float(by_name[j].get("velocity")) for j in joints], [
+        float(by_name[j].get("effort")) for j in joints
+    ]
 
 
 @pytest.mark.parametrize("arm", ARMS)
@@ -49,8 +55,15 @@ def test_urdf_limits_are_the_datasheet_values(arm):
     cls = ROBOTS[arm]
     text = ur5e_urdf_path().read_text() if arm == "ur5e" else open(cls.urdf_path).read()
     speed, effort = _limits(text, cls.arm_joint_names)
-    assert np.allclose(speed, cls.speed_limits, atol=1e-4) and np.allclose(effort, cls.effort_limits)
-    assert len(cls.arm_joint_names) == len(cls.home_qpos) == len(cls.speed_limits) == len(cls.effort_limits)
+    assert np.allclose(speed, cls.speed_limits, atol=1e-4) and np.allclose(
+        effort, cls.effort_limits
+    )
+    assert (
+        len(cls.arm_joint_names)
+        == len(cls.home_qpos)
+        == len(cls.speed_limits)
+        == len(cls.effort_limits)
+    )
     if arm == "kuka":  # pybullet's placeholders (10 rad/s, 300 Nm) are gone
         assert np.allclose(np.degrees(speed), [85, 85, 100, 75, 130, 135, 135], atol=0.01)
         assert effort == [320, 320, 176, 176, 110, 40, 40]
@@ -64,8 +77,13 @@ def test_cup_and_tip_at_the_flange(arm):
     text = ur5e_urdf_path().read_text() if arm == "ur5e" else open(cls.urdf_path).read()
     joints = {j.get("name"): j for j in ET.fromstring(text).iter("joint")}
     tip = joints["suction_tip_joint"]
-    assert tip.find("parent").get("link") == cls.cup_link_name and tip.find("child").get("link") == cls.tip_link_name
-    assert [float(v) for v in tip.find("origin").get("xyz").split()] == pytest.approx([0, 0, CUP_LENGTH])
+    assert (
+        tip.find("parent").get("link") == cls.cup_link_name
+        and tip.find("child").get("link") == cls.tip_link_name
+    )
+    assert [float(v) for v in tip.find("origin").get("xyz").split()] == pytest.approx(
+        [0, 0, CUP_LENGTH]
+    )
 
 
 def test_short_names_resolve():
@@ -90,7 +108,13 @@ def test_ur5e_without_airo_models_says_what_to_install(monkeypatch):
 
     monkeypatch.setattr(ur5e_module, "package_dir", missing)
     with pytest.raises(ModuleNotFoundError, match="pip install airo-models"):
-        gym.make("HybridPick-v1", robot_uids="ur5e", obs_mode="state", sim_backend="physx_cpu", render_backend="cpu")
+        gym.make(
+            "HybridPick-v1",
+            robot_uids="ur5e",
+            obs_mode="state",
+            sim_backend="physx_cpu",
+            render_backend="cpu",
+        )
 
 
 def _mjcf_flange(q: np.ndarray) -> np.ndarray:

@@ -62,13 +62,17 @@ def test_out_of_range_joint_velocities_are_clipped(env_cache):
 
 
 def test_missing_mesh_asset_names_the_file(tmp_path):
-    spec = ObjectSpec("ghost", "ghost", "train", visual_file="nope/visual.glb", collision_file="nope/parts.ply")
+    spec = ObjectSpec(
+        "ghost", "ghost", "train", visual_file="nope/visual.glb", collision_file="nope/parts.ply"
+    )
     with pytest.raises(AssetError, match="nope/visual.glb"):
         spec.mesh()
 
 
 def test_bad_object_spec_values():
     with pytest.raises(ValueError, match="mass range"):
-        ObjectSpec("lead", "brick", "train", "lead.glb", "lead.collision.ply", mass_range=(1.0, 5.0))
+        ObjectSpec(
+            "lead", "brick", "train", "lead.glb", "lead.collision.ply", mass_range=(1.0, 5.0)
+        )
     with pytest.raises(ValueError, match="split"):
         ObjectSpec("x", "x", "test", "x.glb", "x.collision.ply")

@@ -46,7 +46,14 @@ def test_state_dict_obs_names_the_parts():
     obs, _ = env.reset(seed=0)
     agent, extra = obs["agent"], obs["extra"]
     assert agent["qpos_history"].shape == (1, 18)  # j_{t-2:t}
-    for key in ("tip_to_object", "object_to_goal", "tip_to_goal", "suction", "previous_actions", "goal_pos"):
+    for key in (
+        "tip_to_object",
+        "object_to_goal",
+        "tip_to_goal",
+        "suction",
+        "previous_actions",
+        "goal_pos",
+    ):
         assert key in extra
     assert extra["suction"].shape == (1, 3)  # active, released, command
     assert extra["previous_actions"].shape == (1, 21)  # a_{t-2:t}, 7 each
@@ -73,7 +80,10 @@ def test_observation_history_shifts(env_cache):
 def test_seeded_reset_is_reproducible(env_cache, env_id):
     env = env_cache(env_id)
     rng = np.random.default_rng(0)
-    actions = [{"joint_vel": rng.uniform(-1, 1, 6).astype(np.float32), "suction": int(rng.integers(2))} for _ in range(5)]
+    actions = [
+        {"joint_vel": rng.uniform(-1, 1, 6).astype(np.float32), "suction": int(rng.integers(2))}
+        for _ in range(5)
+    ]
 
     def rollout(seed):
         obs, _ = env.reset(seed=seed)

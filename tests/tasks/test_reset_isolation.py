@@ -56,6 +56,9 @@ def test_get_obs_after_step_is_the_step_observation(env_id, env_cache):
     torch.testing.assert_close(base.get_obs(), obs)
     rng = np.random.default_rng(0)
     for _ in range(3):
-        action = {"joint_vel": rng.uniform(-0.3, 0.3, base.agent.dof).astype(np.float32), "suction": 1}
+        action = {
+            "joint_vel": rng.uniform(-0.3, 0.3, base.agent.dof).astype(np.float32),
+            "suction": 1,
+        }
         obs, *_ = env.step(action)
         torch.testing.assert_close(base.get_obs(), obs)

@@ -21,7 +21,9 @@ def test_dense_reward_is_the_weighted_sum_over_ten(env_cache):
     for _ in range(20):
         _, reward, terminated, truncated, info = env.step(expert.act())
         expected = sum(getattr(w, k) * info[f"reward_{k}"] for k in rewards.STAGE_TERMS)
-        expected = expected - sum(getattr(w, k) * info[f"reward_{k}"] for k in rewards.PENALTY_TERMS)
+        expected = expected - sum(
+            getattr(w, k) * info[f"reward_{k}"] for k in rewards.PENALTY_TERMS
+        )
         expected = (expected + w.success * info["success"].float()) / 10.0
         assert torch.allclose(reward, expected, atol=1e-6)
         if bool(terminated[0] or truncated[0]):
@@ -62,7 +64,9 @@ def test_failure_gives_back_the_shaping(env_cache):
     assert gained > 0
     # Crash the forearm into the table: the step that fails returns the approach potential.
     for _ in range(100):
-        _, _, terminated, _, info = env.step({"joint_vel": np.array([0, -1, -1, 0, 0, 0], np.float32), "suction": 0})
+        _, _, terminated, _, info = env.step(
+            {"joint_vel": np.array([0, -1, -1, 0, 0, 0], np.float32), "suction": 0}
+        )
         gained += float(info["reward_approach"][0])
         if bool(terminated[0]):
             break
@@ -76,7 +80,9 @@ def test_moving_away_is_penalised_by_approach(env_cache):
     expert = ScriptedExpert(env)
     for _ in range(8):
         env.step(expert.act())
-    _, _, _, _, info = env.step({"joint_vel": np.array([0, 0.6, 0, 0, 0, 0], np.float32), "suction": 0})
+    _, _, _, _, info = env.step(
+        {"joint_vel": np.array([0, 0.6, 0, 0, 0, 0], np.float32), "suction": 0}
+    )
     assert float(info["reward_approach"][0]) < 0
 
 

@@ -13,7 +13,9 @@ ZERO = {"joint_vel": np.zeros(6, np.float32), "suction": 0}
 
 
 def test_committed_urdf_matches_generator():
-    assert URDF_PATH.read_text() == build_urdf(), "run python -m maniskill_hybrid.tools.build_uf850_urdf"
+    assert URDF_PATH.read_text() == build_urdf(), (
+        "run python -m maniskill_hybrid.tools.build_uf850_urdf"
+    )
 
 
 def test_resolve_robot():
@@ -30,7 +32,9 @@ def test_home_pose_tip_over_table_pointing_down(env_cache):
     q = base.agent.robot.get_qpos()[0].numpy()
     assert np.abs(q - base.agent.home_qpos).max() < 1e-3  # holds its pose
     tip = base.agent.tip_raw_pose()[0, :3].numpy()
-    assert np.allclose(tip, [-0.615 + 0.45, 0.0, 0.24], atol=5e-3)  # home: flange (0.45, 0, 0.30) from the base
+    assert np.allclose(
+        tip, [-0.615 + 0.45, 0.0, 0.24], atol=5e-3
+    )  # home: flange (0.45, 0, 0.30) from the base
     assert float(base.agent.tip_axis()[0, 2]) < -0.999
 
 
@@ -72,7 +76,10 @@ def test_gpu_kinematic_suction_many_envs():
     base = env.unwrapped
     assert base.suction.mode == "kinematic" and obs.shape[0] == 16
     for _ in range(10):
-        action = {"joint_vel": torch.zeros(16, 6, device=base.device), "suction": torch.ones(16, dtype=torch.long, device=base.device)}
+        action = {
+            "joint_vel": torch.zeros(16, 6, device=base.device),
+            "suction": torch.ones(16, dtype=torch.long, device=base.device),
+        }
         obs, reward, terminated, truncated, info = env.step(action)
     assert torch.isfinite(obs).all() and reward.shape == (16,)
     state = base.get_state_dict()

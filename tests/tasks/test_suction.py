@@ -46,6 +46,7 @@ def test_lifts_heaviest_object_without_slip_then_releases(mode):
     start = object_in_tip_frame(base)
     z0 = float(base.pool.raw_pose_of(base.pool.chosen[:, 0])[0, 2])
     assert abs(float(base.pool.actors[k]._bodies[0].mass) - MAX_OBJECT_MASS) < 1e-6
+
     def hold_and_check(action):
         env.step(action)
         slip = torch.linalg.norm(object_in_tip_frame(base) - start)

@@ -31,7 +31,11 @@ def test_arm_on_table_fails(env_cache):
     env = env_cache("HybridReach-v1", num_distractors=0)
     env.reset(seed=0)
     # Joint 2 negative tips the arm forward, down onto the table.
-    terminated, info = step_until(env, {"joint_vel": np.array([0, -1, 0, 0, 0, 0], np.float32), "suction": 0}, "arm_table_contact")
+    terminated, info = step_until(
+        env,
+        {"joint_vel": np.array([0, -1, 0, 0, 0, 0], np.float32), "suction": 0},
+        "arm_table_contact",
+    )
     assert bool(terminated[0]) and bool(info["fail"][0])
     assert FAIL_REASONS[int(info["fail_reason"][0])] == "arm_table_contact"
     assert float(info["reward_collision"][0]) == 1.0
@@ -43,7 +47,11 @@ def test_self_collision_fails(env_cache):
     # Fold the wrist back onto the forearm: the flange meets link 4 near q5 = 2.0 rad, before
     # the joint's limit (2.16 rad).
     set_qpos(env, [0.0, -0.387, -0.78, 0.0, 1.7, 0.0])
-    terminated, info = step_until(env, {"joint_vel": np.array([0, 0, 0, 0, 0.3, 0], np.float32), "suction": 0}, "self_collision")
+    terminated, info = step_until(
+        env,
+        {"joint_vel": np.array([0, 0, 0, 0, 0.3, 0], np.float32), "suction": 0},
+        "self_collision",
+    )
     assert bool(terminated[0])
     assert FAIL_REASONS[int(info["fail_reason"][0])] == "self_collision"
     assert float(info["reward_collision"][0]) == 1.0
