@@ -96,6 +96,13 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
                 f"{config.env_id} takes no object_split; evaluating without {split!r}", stacklevel=2
             )
             split = None
+    trained_kwargs = build_env_kwargs(config.robot, config.object_split, config.env_kwargs)
+    # Zero-shot transfer (another split, another robot) is allowed, and said so.
+    transfer = {
+        key: [trained_kwargs.get(key), env_kwargs.get(key)]
+        for key in sorted(set(trained_kwargs) | set(env_kwargs))
+        if trained_kwargs.get(key) != env_kwargs.get(key)
+    }
 
     checkpoint_path = Path(checkpoint["path"])
     run_dir = (
@@ -149,6 +156,7 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
         "gamma": config.algo.gamma,
         "bias_tail_tolerance": tolerance,
         "video_dir": video_dir,
+        "transfer": transfer,
         **result.to_dict(),
     }
     output.parent.mkdir(parents=True, exist_ok=True)
@@ -176,6 +184,11 @@ def main(argv: list[str] | None = None) -> int:
         f"return {report['mean_return']:.3f} +- {report['std_return']:.3f}, estimation bias {bias['estimation_bias']:.3f} "
         f"({int(bias['bias_pairs'])} pairs; bootstrapped {bias['estimation_bias_bootstrapped']:.3f})"
     )
+    if report["transfer"]:
+        changes = ", ".join(
+            f"{k} {old!r} -> {new!r}" for k, (old, new) in report["transfer"].items()
+        )
+        print(f"zero-shot transfer: evaluated on another env than trained on ({changes})")
     by_category = report.get("success_by_category") or {}
     if by_category:
         cells = ", ".join(

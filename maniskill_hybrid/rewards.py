@@ -26,6 +26,7 @@ its initial upright) and ``workspace`` (tip or target outside the workspace box)
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import torch
@@ -50,6 +51,20 @@ class RewardWeights:
     workspace: float = 1.0
     success: float = 10.0
     scale: float = 10.0
+
+    def __post_init__(self):
+        for name, value in asdict(self).items():
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+                or value < 0
+            ):
+                raise ValueError(f"reward weight {name}={value!r} must be a finite number >= 0")
+        if self.scale == 0:
+            raise ValueError(
+                "reward weight scale=0: the reward is divided by it; use a positive scale"
+            )
 
     @classmethod
     def from_any(cls, value: RewardWeights | dict | None) -> RewardWeights:

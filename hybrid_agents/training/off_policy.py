@@ -63,6 +63,23 @@ from hybrid_agents.training.run_lock import RunFolderLock
 from hybrid_agents.training.validation import validate_train_config
 
 EVAL_SEED_OFFSET = 10_000  # evaluation episodes use their own, fixed seeds
+ENV_IDENTITY = ("env_id", "robot", "object_split", "env_kwargs", "max_episode_steps")
+"""The config fields that say which env a run trains on (reward settings live in env_kwargs)."""
+
+
+def env_identity_changes(
+    saved: dict[str, Any], requested: dict[str, Any]
+) -> dict[str, tuple[Any, Any]]:
+    """Field -> (saved, requested) for every env-identity field that differs."""
+
+    def norm(key: str, value: Any) -> Any:
+        return json.loads(value) if key == "env_kwargs" and isinstance(value, str) else value
+
+    return {
+        key: (saved.get(key), requested.get(key))
+        for key in ENV_IDENTITY
+        if norm(key, saved.get(key)) != norm(key, requested.get(key))
+    }
 
 
 def train(config: TrainConfig) -> dict[str, Any]:
@@ -155,10 +172,13 @@ def _open_run(config: TrainConfig) -> _Run:
             f"{run_dir} holds results ({CSV_NAME}) but no {LAST_CHECKPOINT} to resume from; "
             "choose another --run-dir or delete that folder yourself"
         )
-    if checkpoint is not None and checkpoint["config"]["env_id"] != config.env_id:
-        raise CheckpointError(
-            f"{checkpoint['path']} belongs to env {checkpoint['config']['env_id']!r}, not {config.env_id!r}"
-        )
+    if checkpoint is not None:
+        changed = env_identity_changes(checkpoint["config"], config.to_dict())
+        if changed:
+            raise CheckpointError(
+                f"{checkpoint['path']} was trained on another env; a resume must not change "
+                + ", ".join(f"{key} ({old!r} -> {new!r})" for key, (old, new) in changed.items())
+            )
     env_args = dict(
         env_kwargs=env_kwargs,
         device=device,

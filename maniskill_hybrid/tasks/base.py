@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
+import gymnasium as gym
 import numpy as np
 import sapien
 import torch
@@ -126,7 +127,15 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
         self.time_limit = time_limit if time_limit is not None else self.registered_time_limit
         """The step the time-out penalty falls on. ``gym.make(..., max_episode_steps=N)`` sets
         only the truncating wrapper: pass ``time_limit=N`` too (``hybrid_agents`` does)."""
-        self.robot_init_qpos_noise = robot_init_qpos_noise
+        if (
+            isinstance(robot_init_qpos_noise, bool)
+            or not isinstance(robot_init_qpos_noise, (int, float))
+            or not 0 <= robot_init_qpos_noise <= 0.5
+        ):
+            raise ValueError(
+                f"robot_init_qpos_noise must be a number in [0, 0.5] rad, got {robot_init_qpos_noise!r}"
+            )
+        self.robot_init_qpos_noise = float(robot_init_qpos_noise)
         self.task_cfg: RobotTaskConfig = ROBOT_TASK_CONFIGS[uid]
         super().__init__(*args, robot_uids=uid, **kwargs)
         self._signed_weights = self._signed_weights.to(self.device)
@@ -337,6 +346,10 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
         return np.array([xy[0], xy[1], target_half[2]], np.float32)
 
     def reset(self, seed=None, options=None):
+        if seed is not None and not isinstance(seed, (list, tuple, np.ndarray)):
+            # gymnasium's own RNG, which ManiSkill leaves unseeded (its checker asks for it);
+            # the task draws from ManiSkill's batched episode RNG, seeded below.
+            gym.Env.reset(self, seed=int(seed))
         obs, info = super().reset(seed=seed, options=options)
         env_idx = (options or {}).get("env_idx")
         if env_idx is None:
@@ -378,7 +391,7 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
     def evaluate(self) -> dict[str, Any]:
         n = self.num_envs
         tip = self.agent.tip_raw_pose()
-        target = self.pool.chosen[:, 0]
+        target = self.pool.chosen[:, 0].clone()  # info must not share memory with the env
         obj = self.pool.raw_pose_of(target)
         obj_vel = self.pool.velocity_of(target)
         rotations = quat_to_matrix(torch.cat([tip[:, 3:], obj[:, 3:]]))  # one call for both
@@ -419,7 +432,7 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
             tip_to_surface=tip_to_surface,
             tip_to_object_dist=tip_to_object_dist,
             object_to_goal_dist=object_to_goal_dist,
-            initial_obj_pos=self.initial_obj_pos,
+            initial_obj_pos=self.initial_obj_pos.clone(),
         )
         success = self._success(state) & ~fail
         terminated = success | fail

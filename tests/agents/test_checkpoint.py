@@ -128,9 +128,12 @@ def test_corrupt_checkpoint_is_refused_and_nothing_overwritten(
     ("overrides", "message"),
     [
         ({"algorithm": "ddpg"}, "algorithm 'hybrid_td3', not 'ddpg'"),
-        ({"env_kwargs": '{"action_form": "tuple_per_mode"}'}, "does not fit this env"),
-        ({"env_kwargs": '{"num_modes": 3}'}, "does not fit this env"),
-        ({"env_id": "CartPole-v1"}, "belongs to env 'HybridToyReach-v0'"),
+        ({"env_kwargs": '{"action_form": "tuple_per_mode"}'}, "must not change env_kwargs"),
+        ({"env_kwargs": '{"num_modes": 3}'}, "must not change env_kwargs"),
+        # Same spaces, another env: accepted silently before; the differences are listed.
+        ({"env_kwargs": '{"radius": 5.0}'}, r"env_kwargs \('{}' -> '{\"radius\": 5.0}'\)"),
+        ({"max_episode_steps": 7}, r"max_episode_steps \(None -> 7\)"),
+        ({"env_id": "CartPole-v1"}, r"env_id \('HybridToyReach-v0' -> 'CartPole-v1'\)"),
         ({"algo": AlgorithmConfig(hidden_sizes=(16, 16))}, "does not fit the requested networks"),
     ],
 )

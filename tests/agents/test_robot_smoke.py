@@ -64,6 +64,7 @@ def test_train_and_evaluate_hybrid_reach(robot_tasks: None, tmp_path: Path) -> N
         f"reward_{k}" for k in written["episodes"][0]["reward_terms"]
     }
     assert (run / "stage_funnel.png").exists()
+    assert written["transfer"] == {"object_split": ["train", "unseen"]}  # zero-shot, and said so
 
 
 def test_maniskill_vector_env_adapter_on_cpu(robot_tasks: None) -> None:

@@ -28,6 +28,17 @@ def test_unknown_split_lists_allowed():
         (dict(action_space_format="tuple"), "tuple"),
         (dict(reward_weights={"bonus": 1}), "bonus"),
         (dict(num_distractors=3, pool_size=2), "pool_size"),
+        # The catalogue of numbers that used to be accepted silently or fail deep inside.
+        (dict(reward_weights={"approach": float("nan")}), r"approach=nan must be a finite number"),
+        (dict(reward_weights={"collision": -1.0}), r"collision=-1.0 must be a finite number >= 0"),
+        (dict(reward_weights={"scale": 0.0}), r"scale=0"),
+        (dict(reward_weights={"jerk": "high"}), r"jerk='high'"),
+        (dict(robot_init_qpos_noise=float("nan")), r"robot_init_qpos_noise.*\[0, 0.5\]"),
+        (dict(num_distractors=True), r"num_distractors must be an int in \[0, 6\]"),
+        (dict(num_distractors=1000), r"num_distractors must be an int in \[0, 6\], got 1000"),
+        (dict(pool_size=2.5), r"pool_size must be an int or None"),
+        (dict(pool_size=1000), r"pool_size \(1000\) must lie in .* = \[4, 81\]"),
+        (dict(time_limit=0), r"time_limit must be a positive int"),
     ],
 )
 def test_bad_options(kwargs, match):

@@ -1,0 +1,41 @@
+"""Every numeric training flag is checked before work starts: exit code 2, a message naming the
+flag, the value and the range, and no run folder written."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from hybrid_agents import train
+
+BAD = [
+    (["--batch-size", "0"], r"--batch-size 0 is outside the allowed range \[1, inf\]"),
+    (["--total-env-steps", "-5"], r"--total-env-steps -5"),
+    (["--replay-ratio", "-1"], r"--replay-ratio -1.0 is outside the allowed range \(0, inf\)"),
+    (["--algo.gamma", "2"], r"--algo.gamma 2.0 is outside the allowed range \[0, 1\)"),
+    (["--algo.gamma", "nan"], r"--algo.gamma must be a number, got nan"),
+    (["--log-interval", "-5"], r"--log-interval -5"),
+    (["--checkpoint-interval", "0"], r"--checkpoint-interval 0"),
+    (["--eval-episodes", "0"], r"--eval-episodes 0"),
+    (["--num-envs", "0"], r"--num-envs 0"),
+    (["--buffer-size", "0"], r"--buffer-size 0"),
+    (["--algo.hidden-sizes"], r"--algo.hidden-sizes must be one or more positive integers"),
+    (["--algo.tau", "0"], r"--algo.tau 0.0"),
+    (["--demo-ratio", "0.5"], r"--demo-ratio 0.5 needs --demo-episodes > 0"),
+    (
+        ["--demo-ratio", "1.0", "--demo-episodes", "2"],
+        r"--demo-ratio 1.0 is outside the allowed range \[0, 1\)",
+    ),
+]
+
+
+@pytest.mark.parametrize("args, message", BAD, ids=[" ".join(a) for a, _ in BAD])
+def test_bad_number_is_refused_before_work(args, message, tmp_path: Path, capsys) -> None:
+    run_dir = tmp_path / "run"
+    code = train.main(["--env-id", "HybridToyReach-v0", "--run-dir", str(run_dir), *args])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert re.search(message, err), err
+    assert not run_dir.exists()
