@@ -6,8 +6,6 @@ The default suite lifts a fixed sample (both splits, flat, curved and concave ob
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 import torch
@@ -91,19 +89,17 @@ def test_expert_lifts_every_object(monkeypatch):
     check(lift_all(monkeypatch, full_catalog()))
 
 
-def test_pool_reset_is_fast_and_never_reconfigures():
+def test_pool_reset_never_reconfigures():
+    # Reset time is a benchmark figure (benchmarks/env_throughput.py), not a timed test.
     env = make("HybridPut-v1", num_distractors=3)
     base = env.unwrapped
     env.reset(seed=0)
     scene = base.scene
-    times = []
     for seed in range(1, 31):
-        start = time.perf_counter()
-        env.reset(seed=seed)
-        times.append(time.perf_counter() - start)
+        _, info = env.reset(seed=seed)
+        assert not info["reconfigure"]
         env.step({"joint_vel": np.zeros(6, np.float32), "suction": 0})
     assert base.scene is scene  # same scene: objects re-dealt, not rebuilt
-    assert float(np.median(times)) < 0.05, f"median reset {1e3 * np.median(times):.1f} ms"
     targets = {int(base.pool.chosen[0, 0])}
     for seed in range(5):
         env.reset(seed=100 + seed)

@@ -45,7 +45,7 @@ def test_expert_solves_with_suction_and_no_self_contact(arm_env, env_id, arm):
     env.reset(seed=0)
     expert.reset()
     attached = released = False
-    for _ in range(base.max_episode_steps):
+    for _ in range(base.time_limit):
         _, _, terminated, truncated, info = env.step(expert.act())
         assert not bool(info["self_collision"][0]) and not bool(info["arm_table_contact"][0])
         attached |= bool(info["is_grasped"][0])
