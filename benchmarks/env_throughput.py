@@ -1,13 +1,16 @@
 """Control steps per second of every hybrid task next to ManiSkill's PickCube-v1, in one run.
 
 Random actions, state observations, physx_cpu, one env; episodes reset when they end (reset
-time is included, as a trainer sees it). Prints a table and the ratio to PickCube-v1.
+time is included, as a trainer sees it). Prints a table with the mean reset time, the memory an
+env adds to the process (resident set, at construction) and the ratio to PickCube-v1.
 
     python benchmarks/env_throughput.py --steps 2000
+    python benchmarks/env_throughput.py --steps 2000 --pool-size 8   # the small-pool option
 """
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 
@@ -27,13 +30,22 @@ class Args:
     robot: str = "uf850"
     """Robot of the hybrid tasks."""
     seed: int = 0
+    pool_size: int | None = None
+    """Object pool of the hybrid tasks (default: the whole split)."""
 
 
-def measure(env_id: str, steps: int, seed: int, **kwargs) -> tuple[float, float]:
-    """(control steps/s including resets, mean reset time in ms)."""
+def resident_mb() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def measure(env_id: str, steps: int, seed: int, **kwargs) -> tuple[float, float, float]:
+    """(control steps/s including resets, mean reset time in ms, MB added by the env)."""
+    before = resident_mb()
     env = gym.make(
         env_id, obs_mode="state", sim_backend="physx_cpu", render_backend="cpu", **kwargs
     )
+    added = resident_mb() - before
     env.action_space.seed(seed)
     env.reset(seed=seed)
     for _ in range(20):  # warm-up
@@ -49,17 +61,21 @@ def measure(env_id: str, steps: int, seed: int, **kwargs) -> tuple[float, float]
             reset_times.append(time.perf_counter() - t0)
     elapsed = time.perf_counter() - start
     env.close()
-    return steps / elapsed, 1e3 * float(np.mean(reset_times)) if reset_times else float("nan")
+    reset_ms = 1e3 * float(np.mean(reset_times)) if reset_times else float("nan")
+    return steps / elapsed, reset_ms, added
 
 
 def main(args: Args) -> None:
     rows = [("PickCube-v1", *measure("PickCube-v1", args.steps, args.seed))]
+    pool = {} if args.pool_size is None else {"pool_size": args.pool_size}
     for env_id in TASK_IDS:
-        rows.append((env_id, *measure(env_id, args.steps, args.seed, robot_uids=args.robot)))
+        rows.append(
+            (env_id, *measure(env_id, args.steps, args.seed, robot_uids=args.robot, **pool))
+        )
     base = rows[0][1]
-    print(f"{'env':<16} {'steps/s':>9} {'reset ms':>9} {'vs PickCube':>12}")
-    for env_id, rate, reset_ms in rows:
-        print(f"{env_id:<16} {rate:9.1f} {reset_ms:9.2f} {rate / base:11.2f}x")
+    print(f"{'env':<16} {'steps/s':>9} {'reset ms':>9} {'env MB':>7} {'vs PickCube':>12}")
+    for env_id, rate, reset_ms, added in rows:
+        print(f"{env_id:<16} {rate:9.1f} {reset_ms:9.2f} {added:7.0f} {rate / base:11.2f}x")
 
 
 if __name__ == "__main__":

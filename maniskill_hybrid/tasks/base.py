@@ -66,6 +66,10 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
     """How the scripted expert solves the task (``maniskill_hybrid.expert``)."""
     joint_limit_margin: ClassVar[float] = 0.02
     """rad: a joint closer than this to a limit has left its allowable range (a failure)."""
+    cup_table_contact_fails: ClassVar[bool] = False
+    """The suction cup touching the table ends the episode (True) or is only penalised (False,
+    the default: with the scripted expert plus joint-velocity noise, every termination on the
+    table was the cup's, pressing beside a flat object; benchmarks/noisy_expert.py)."""
     goal_clearance: ClassVar[float] = 0.12
     """m: goals on the table are drawn at least this far from the target's start."""
 
@@ -415,7 +419,13 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
         object_out = ((obj[:, :3] < self._ws_low) | (obj[:, :3] > self._ws_high)).any(dim=1)
         tip_out = ((tip[:, :3] < self._ws_low) | (tip[:, :3] > self._ws_high)).any(dim=1)
         fail_flags = torch.stack(
-            [contacts.arm_table, contacts.self_collision, joint_limit, object_out], dim=1
+            [
+                contacts.arm_table | (contacts.cup_table & self.cup_table_contact_fails),
+                contacts.self_collision,
+                joint_limit,
+                object_out,
+            ],
+            dim=1,
         )
         fail = fail_flags.any(dim=1)
         # The first failure in FAIL_REASONS order (argmax returns the first maximum).
