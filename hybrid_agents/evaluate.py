@@ -77,8 +77,27 @@ def _json_safe(value: Any) -> Any:
     return value
 
 
+def _is_own_report(path: Path) -> bool:
+    """An earlier result JSON of this command (the only file it may replace)."""
+    try:
+        report = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError):
+        return False
+    return isinstance(report, dict) and {"checkpoint", "env_id", "num_episodes"} <= set(report)
+
+
+def _validate(args: EvaluateConfig) -> None:
+    for name, value in (("num-trials", args.num_trials), ("num-envs", args.num_envs)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"--{name} must be an integer >= 1, got {value!r}")
+    tolerance = args.bias_tail_tolerance
+    if tolerance is not None and not 0 < tolerance < 1:
+        raise ValueError(f"--bias-tail-tolerance {tolerance!r} is outside the allowed range (0, 1)")
+
+
 def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
     """Evaluate and write the result JSON; returns what was written."""
+    _validate(args)
     checkpoint = load_checkpoint(args.checkpoint, "cpu")
     config = TrainConfig.from_dict(checkpoint["config"])
     get_algorithm(checkpoint["algorithm"])  # an unknown algorithm fails before the env is built
@@ -119,6 +138,10 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
     )
     if output.resolve() == checkpoint_path.resolve():
         raise ValueError(f"--output {output} would overwrite the checkpoint")
+    if output.exists() and not _is_own_report(output):
+        raise ValueError(
+            f"--output {output} exists and is not an evaluation report of ours; refusing to overwrite it"
+        )
     video_dir = (args.video_dir or str(output.with_suffix("")) + "_videos") if args.video else None
 
     env = make_vector_env(

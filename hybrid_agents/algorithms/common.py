@@ -20,8 +20,7 @@ class AlgorithmConfig:
     tau: float = 0.005
     """Polyak factor of the target networks (target <- (1 - tau) target + tau online)."""
     actor_lr: float = 1e-3
-    """Adam learning rate of the actor (TD3 paper: 1e-3; on HybridReach it reached 90% success
-    in fewer env steps than 3e-4: README, Benchmarks)."""
+    """Adam learning rate of the actor (the TD3 paper's 1e-3; docs/benchmarks.md)."""
     critic_lr: float = 1e-3
     """Adam learning rate of the critics."""
     hidden_sizes: tuple[int, ...] = (256, 256)

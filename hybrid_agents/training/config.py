@@ -85,14 +85,12 @@ class TrainConfig:
     progress_bar: bool = True
     """Show a tqdm progress bar with steps, episodes, success and speed."""
     torch_threads: int | None = None
-    """CPU threads of torch. Default: 1 when training on the CPU (a 256x256 MLP at batch 256 gains
-    ~15% from a second thread on an idle 2-core machine and runs up to 25x slower on a busy one),
-    torch's own choice on a GPU."""
+    """CPU threads of torch. Default: 1 on the CPU (a second thread gains little for these network
+    sizes and slows down badly on a busy machine), torch's own choice on a GPU."""
     matmul_precision: MatmulPrecision = "medium"
     """torch.set_float32_matmul_precision for the run: "medium" lets float32 matrix products
-    run in bfloat16 where the hardware has fast units for it (CPUs with AMX or AVX512-BF16:
-    ~1.4x more updates/s at batch 256, benchmarks/update_throughput.py; GPUs: TF32), "highest" keeps
-    full float32. On HybridReach-v1 it learned as fast as "highest" (README, Benchmarks)."""
+    run in bfloat16 with float32 accumulation where the hardware has fast units for it (CPUs with
+    AMX or AVX512-BF16; GPUs: TF32), "highest" keeps full float32 (docs/benchmarks.md)."""
     torch_compile: bool = False
     """torch.compile the networks (helps on GPUs; on a CPU measure first)."""
     normalize_observations: bool = True
@@ -100,10 +98,9 @@ class TrainConfig:
     obs_clip: float | None = 10.0
     """Clip normalised observations to +-this; None disables."""
     obs_std_floor: float = 0.1
-    """Normalise by max(sigma, this) + eps (0: the paper's formula). Features that barely vary
-    (object-to-goal height in Reach, the suction-attached flag) are otherwise blown up to unit
-    scale; on HybridReach-v1 (4 seeds) 0.1 lifted the mean success at 20k env steps from 0.75 to
-    0.90 (README, Benchmarks)."""
+    """Normalise by max(sigma, this) + eps (0: the paper's formula), so that features that barely
+    vary (object-to-goal height in Reach, the suction-attached flag) are not blown up to unit
+    scale (docs/benchmarks.md)."""
     bias_tail_tolerance: float = 0.01
     """Estimation bias: pairs of truncated episodes count as exact only when gamma^(steps left) <= this."""
     algo: AlgorithmConfig = field(default_factory=AlgorithmConfig)

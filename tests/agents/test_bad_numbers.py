@@ -39,3 +39,41 @@ def test_bad_number_is_refused_before_work(args, message, tmp_path: Path, capsys
     err = capsys.readouterr().err
     assert re.search(message, err), err
     assert not run_dir.exists()
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--num-trials", "0"], r"--num-trials must be an integer >= 1, got 0"),
+        (["--num-envs", "0"], r"--num-envs must be an integer >= 1, got 0"),
+        (["--bias-tail-tolerance", "2"], r"--bias-tail-tolerance 2.0 is outside"),
+    ],
+)
+def test_bad_evaluate_numbers_exit_2(args, message, trained_run: Path, capsys) -> None:
+    from hybrid_agents import evaluate
+
+    assert evaluate.main(["--checkpoint", str(trained_run), *args]) == 2
+    assert re.search(message, capsys.readouterr().err)
+
+
+def test_evaluate_never_overwrites_a_checkpoint(trained_run: Path, tmp_path: Path, capsys) -> None:
+    import shutil
+
+    from hybrid_agents import evaluate
+
+    run = tmp_path / "run"
+    shutil.copytree(trained_run, run)
+    best = run / "checkpoints" / "best.pt"
+    before = best.read_bytes()
+    code = evaluate.main(
+        [
+            "--checkpoint",
+            str(run / "checkpoints" / "last.pt"),
+            "--num-trials",
+            "1",
+            "--output",
+            str(best),
+        ]
+    )
+    assert code == 2 and "not an evaluation report of ours" in capsys.readouterr().err
+    assert best.read_bytes() == before
