@@ -349,7 +349,37 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
                 break
         return np.array([xy[0], xy[1], target_half[2]], np.float32)
 
+    RESET_OPTIONS: ClassVar[tuple[str, ...]] = ("env_idx", "reconfigure", "reset_to_env_states")
+
+    def _check_reset_args(self, seed, options) -> None:
+        """Refuse a bad seed or option before anything is reset (ManiSkill accepts them silently
+        or fails deep inside numpy)."""
+        seeds = (
+            seed if isinstance(seed, (list, tuple, np.ndarray)) else [] if seed is None else [seed]
+        )
+        for value in seeds:
+            if (
+                isinstance(value, (bool, np.bool_))
+                or not isinstance(value, (int, np.integer))
+                or not 0 <= value < 2**32
+            ):
+                raise ValueError(f"reset seed must be an int in [0, 2**32), got {value!r}")
+        if options is None:
+            return
+        if not isinstance(options, dict):
+            raise ValueError(f"reset options must be a dict, got {type(options).__name__}")
+        unknown = sorted(set(options) - set(self.RESET_OPTIONS))
+        if unknown:
+            raise ValueError(
+                f"Unknown reset option(s) {unknown}; allowed: {list(self.RESET_OPTIONS)}"
+            )
+        if "env_idx" in options:
+            idx = torch.as_tensor(options["env_idx"]).flatten()
+            if idx.numel() == 0 or idx.min() < 0 or idx.max() >= self.num_envs:
+                raise ValueError(f"reset env_idx {idx.tolist()} out of range [0, {self.num_envs})")
+
     def reset(self, seed=None, options=None):
+        self._check_reset_args(seed, options)
         if seed is not None and not isinstance(seed, (list, tuple, np.ndarray)):
             # gymnasium's own RNG, which ManiSkill leaves unseeded (its checker asks for it);
             # the task draws from ManiSkill's batched episode RNG, seeded below.

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 
 from maniskill_hybrid.objects.catalog import AssetError, ObjectSpec
 
@@ -87,3 +88,29 @@ def test_bad_object_spec_values():
         )
     with pytest.raises(ValueError, match="split"):
         ObjectSpec("x", "x", "test", "x.glb", "x.collision.ply")
+
+
+@pytest.mark.parametrize(
+    "seed, options, match",
+    [
+        (-1, None, r"reset seed must be an int in \[0, 2\*\*32\), got -1"),
+        (1.5, None, r"got 1.5"),
+        (2**33, None, r"got 8589934592"),
+        (None, "fast", r"reset options must be a dict, got str"),
+        (None, {"speed": 2}, r"Unknown reset option\(s\) \['speed'\]; allowed: \['env_idx'"),
+        (None, {"env_idx": [3]}, r"reset env_idx \[3\] out of range \[0, 1\)"),
+    ],
+)
+def test_bad_reset_arguments(seed, options, match, env_cache):
+    env = env_cache("HybridReach-v1")
+    with pytest.raises(ValueError, match=match):
+        env.reset(seed=seed, options=options)
+    env.reset(seed=0)  # still usable
+
+
+def test_set_state_of_the_wrong_length_is_refused(env_cache):
+    env = env_cache("HybridReach-v1")
+    env.reset(seed=0)
+    state = env.unwrapped.get_state()
+    with pytest.raises(ValueError, match=r"set_state expects a \[N, \d+\] state vector"):
+        env.unwrapped.set_state(torch.cat([state, state[:, :3]], dim=1))
