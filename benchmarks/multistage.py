@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +27,7 @@ import tyro
 
 from hybrid_agents.training.config import TrainConfig
 from hybrid_agents.training.logger import CSV_NAME, read_metrics
+from hybrid_agents.training.validation import validate_train_config
 
 
 @dataclass
@@ -45,22 +46,17 @@ class Args:
     """Fraction of every batch drawn from the demonstrations (trainer's --demo-ratio)."""
     jobs: int = 2
     """Seeds trained in parallel (processes, one torch thread each)."""
-    train_args: tuple[str, ...] = field(default_factory=tuple)
-    """Further trainer flags, e.g. --train-args --algo.exploration-noise 0.2"""
     out: Path = Path("runs/bench_multistage")
 
 
 def train_config(args: Args, seed: int) -> TrainConfig:
-    base = TrainConfig(
+    return TrainConfig(
         env_id=args.env_id, robot=args.robot, object_split="train", seed=seed,
         total_env_steps=args.total_env_steps, run_dir=str(args.out / f"seed{seed}"),
         eval_interval=args.eval_interval, eval_episodes=args.eval_episodes,
         checkpoint_interval=args.eval_interval, progress_bar=False, torch_threads=1,
         demo_episodes=args.demo_episodes, demo_ratio=args.demo_ratio,
     )  # fmt: skip
-    if not args.train_args:
-        return base
-    return tyro.cli(TrainConfig, args=list(args.train_args), default=base)
 
 
 def run_seed(args: Args, seed: int) -> dict:
@@ -129,8 +125,8 @@ def plot(args: Args) -> None:
 
 def main() -> None:
     args = tyro.cli(Args)
-    for seed in args.seeds:  # bad trainer flags fail here, before any process starts
-        train_config(args, seed)
+    for seed in args.seeds:  # bad numbers fail here, before any process starts
+        validate_train_config(train_config(args, seed))
     args.out.mkdir(parents=True, exist_ok=True)
     with mp.get_context("spawn").Pool(args.jobs) as pool:
         results = pool.starmap(run_seed, [(args, s) for s in args.seeds])

@@ -55,26 +55,18 @@ class ContactMonitor:
         self, held: torch.Tensor, target: torch.Tensor, stale: torch.Tensor | None = None
     ) -> ContactFlags:
         """Contact flags of the last control step; envs marked ``stale`` (reset since) read False."""
-        if stale is not None and bool(stale.all()):
-            none = torch.zeros(self.env.num_envs, dtype=torch.bool, device=self.device)
-            return ContactFlags(none, none.clone(), none.clone(), none.clone())
         flags = (
             self._read_gpu(held, target)
             if self.env.gpu_sim_enabled
             else self._read_cpu(int(held[0]), int(target[0]))
         )
-        if stale is not None and bool(stale.any()):
+        if stale is not None:
             fresh = ~stale.to(self.device)
             flags = ContactFlags(
-                *(
-                    flag & fresh
-                    for flag in (
-                        flags.arm_table,
-                        flags.cup_table,
-                        flags.self_collision,
-                        flags.arm_object,
-                    )
-                )
+                flags.arm_table & fresh,
+                flags.cup_table & fresh,
+                flags.self_collision & fresh,
+                flags.arm_object & fresh,
             )
         return flags
 

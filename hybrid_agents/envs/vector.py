@@ -290,8 +290,11 @@ class HybridVectorEnv:
         return self._per_env(infos, "target_category", done)
 
     def _per_env(self, infos: dict, key: str, done: np.ndarray) -> np.ndarray | None:
-        """Per-env values of an info key at this step, from final_info where an episode ended."""
+        """Per-env values of an info key at this step, taken from final_info where an episode
+        ended (the top-level info of those envs already describes the reset); None if absent."""
         if self.backend == "maniskill":
+            if key not in infos:
+                return None
             values = torch.as_tensor(infos[key]).reshape(self.num_envs).clone()
             final = infos.get("final_info", {})
             if done.any() and key in final:
@@ -302,13 +305,12 @@ class HybridVectorEnv:
         if current is None and final is None:
             return None
         out = np.zeros(self.num_envs)
-        for part, rows in ((current, ~done), (final, done)):
+        for part, rows in ((current, np.ones(self.num_envs, dtype=bool)), (final, done)):
             if part is not None:
                 values, mask = part
                 valid = rows & (np.asarray(mask, dtype=bool) if mask is not None else True)
-                out = np.where(
-                    valid, np.asarray(values, dtype=np.float64).reshape(self.num_envs), out
-                )
+                values = np.asarray(values, dtype=np.float64).reshape(self.num_envs)
+                out = np.where(valid, values, out)
         return out
 
     def step(self, a_d: torch.Tensor, a_c: torch.Tensor) -> VectorStep:
@@ -366,32 +368,8 @@ class HybridVectorEnv:
 
     def _step_success(self, infos: dict, done: np.ndarray) -> np.ndarray | None:
         """Per-env success flag of this step (taken from final_info where an episode ended)."""
-        if self.backend == "maniskill":
-            if "success" not in infos:
-                return None
-            success = infos["success"].clone()
-            if done.any() and "final_info" in infos:
-                mask = torch.as_tensor(done, device=success.device)
-                success[mask] = infos["final_info"]["success"][mask]
-            return success.cpu().numpy().astype(bool)
-        current, final = _masked(infos, "success"), _masked(infos.get("final_info", {}), "success")
-        if current is None and final is None:
-            return None
-        success = np.zeros(self.num_envs, dtype=bool)
-        if current is not None:
-            values, mask = current
-            success |= np.asarray(values, dtype=bool) & (
-                np.asarray(mask, dtype=bool) if mask is not None else True
-            )
-        if final is not None:
-            values, mask = final
-            valid = (
-                np.asarray(mask, dtype=bool)
-                if mask is not None
-                else np.ones(self.num_envs, dtype=bool)
-            )
-            success = np.where(done & valid, np.asarray(values, dtype=bool), success)
-        return success
+        success = self._per_env(infos, "success", done)
+        return None if success is None else success.astype(bool)
 
     def close(self) -> None:
         self.env.close()

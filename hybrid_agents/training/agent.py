@@ -21,12 +21,6 @@ class Agent:
     algorithm: Algorithm
     normalizer: RunningNormalizer
 
-    @torch.no_grad()
-    def act(
-        self, obs: torch.Tensor, deterministic: bool = False
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        return self.algorithm.act(self.normalizer.normalize(obs), deterministic=deterministic)
-
 
 def build_agent(
     config: TrainConfig, obs_dim: int, spec: HybridActionSpec, device: torch.device | str, seed: int

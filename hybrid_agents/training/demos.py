@@ -36,12 +36,11 @@ def collect_demonstrations(
     env_kwargs: dict[str, Any],
     episodes: int,
     seed: int,
-    buffers: list[ReplayBuffer],
     max_episode_steps: int | None = None,
     observe=None,
-) -> DemoStats:
-    """Play ``episodes`` expert episodes on physx_cpu and add every transition to each of
-    ``buffers``; ``observe(obs)`` sees every observation (the normaliser's update)."""
+) -> tuple[DemoStats, ReplayBufferSamples]:
+    """Play ``episodes`` expert episodes on physx_cpu; returns their statistics and every
+    transition. ``observe(obs)`` sees every observation (the normaliser's update)."""
     try:
         from maniskill_hybrid.expert import ScriptedExpert
         from maniskill_hybrid.tasks.base import HybridTaskEnv
@@ -58,24 +57,22 @@ def collect_demonstrations(
         max_episode_steps=max_episode_steps,
     )
     try:
-        base = env.env._env.unwrapped if env.backend == "maniskill" else None
+        base = env.env.base_env if env.backend == "maniskill" else None
         if not isinstance(base, HybridTaskEnv):
             raise ValueError(f"--demo-episodes needs a maniskill_hybrid task, not {env_id!r}")
         expert = ScriptedExpert(base)
         obs = env.reset(seed=seed + DEMO_SEED_OFFSET)
         if observe is not None:
             observe(obs)
-        finished, transitions, successes, returns = 0, 0, [], []
+        finished, rows, successes, returns = 0, [], [], []
         while finished < episodes:
             action = expert.act()
             batched = {k: np.asarray(v)[None] for k, v in action.items()}
             a_d, a_c = env.spec.from_env(batched)
             step = env.step(a_d, a_c)
-            for buffer in buffers:
-                buffer.add(obs, a_c, a_d, step.reward, step.next_obs, step.terminated)
+            rows.append((obs, a_c, a_d, step.reward, step.next_obs, step.terminated.float()))
             if observe is not None:
                 observe(step.next_obs)
-            transitions += 1
             obs = step.obs
             for episode in step.episodes:
                 finished += 1
@@ -86,7 +83,8 @@ def collect_demonstrations(
                     observe(obs)
     finally:
         env.close()
-    return DemoStats(finished, transitions, float(np.mean(successes)), float(np.mean(returns)))
+    stats = DemoStats(finished, len(rows), float(np.mean(successes)), float(np.mean(returns)))
+    return stats, ReplayBufferSamples(*(torch.cat(column) for column in zip(*rows, strict=True)))
 
 
 def mixed_batch(

@@ -24,6 +24,8 @@ from __future__ import annotations
 import json
 import math
 import signal
+import sys
+import threading
 import time
 from collections import deque
 from collections.abc import Iterator
@@ -248,20 +250,23 @@ def _add_demonstrations(run: _Run) -> None:
     config = run.config
     if config.demo_episodes <= 0:
         return
-    buffers = [run.buffer]
-    if config.demo_ratio > 0:
-        run.demos = ReplayBuffer(
-            config.demo_episodes * 200, run.envs.obs_dim, run.envs.spec.continuous_dim, run.device
-        )
-        buffers = [run.demos]
     observe = (
         run.agent.normalizer.update
         if config.normalize_observations and run.checkpoint is None
         else None
     )
-    stats = collect_demonstrations(
+    stats, demo = collect_demonstrations(
         config.env_id, build_env_kwargs(config.robot, config.object_split, config.env_kwargs),
-        config.demo_episodes, config.seed, buffers, config.max_episode_steps, observe,
+        config.demo_episodes, config.seed, config.max_episode_steps, observe,
+    )  # fmt: skip
+    target = run.buffer
+    if config.demo_ratio > 0:  # a buffer of their own, exactly their size
+        target = run.demos = ReplayBuffer(
+            stats.transitions, run.envs.obs_dim, run.envs.spec.continuous_dim, run.device
+        )
+    target.add(
+        demo.observations, demo.actions_continuous, demo.actions_discrete,
+        demo.rewards, demo.next_observations, demo.terminations,
     )  # fmt: skip
     print(
         f"Demonstrations: {stats.episodes} scripted-expert episodes, {stats.transitions} transitions, "
@@ -455,8 +460,6 @@ def _loop(run: _Run) -> None:
 def _progress_bar(config: TrainConfig, initial: int):
     if not config.progress_bar:
         return None
-    import sys
-
     from tqdm import tqdm
 
     # Off a terminal (CI logs, a redirected make demo) a line every 30 s instead of thousands
@@ -486,8 +489,6 @@ class _Interrupted(Exception):
 @contextmanager
 def _interrupts_as_exceptions() -> Iterator[None]:
     """Turn SIGINT and SIGTERM into `_Interrupted` while training (main thread only)."""
-    import threading
-
     if threading.current_thread() is not threading.main_thread():
         yield
         return

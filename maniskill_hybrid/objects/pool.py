@@ -175,12 +175,6 @@ class ObjectPool:
         self.chosen[env_idx] = torch.as_tensor(np.asarray(picks), device=self.device).long()
         return self.chosen[env_idx]
 
-    def categories_of(self, slot: torch.Tensor) -> list[str]:
-        """The category of pool object ``slot[i]`` of every env i."""
-        return [
-            self.specs[self.spec_index[i, int(k)]].category for i, k in enumerate(slot.tolist())
-        ]
-
     def place(self, env_idx: torch.Tensor, xy: torch.Tensor, yaw: torch.Tensor) -> None:
         """Put the chosen objects at ``xy`` [b, A, 2] with ``yaw`` [b, A]; park the others.
 

@@ -189,10 +189,10 @@ class SuctionCup:
         p = tip[:, :3] + quat_rotate(tip[:, 3:], self.grasp_pose[:, :3])
         ang = self.tip.angular_velocity
         lin = self.tip.linear_velocity + torch.cross(ang, p - tip[:, :3], dim=-1)
-        for k, actor in enumerate(self.pool.actors):
+        # Only the held objects (a whole-split pool has ~80 per env; this runs every substep).
+        for k in torch.unique(self.held[self.held >= 0]).tolist():
+            actor = self.pool.actors[k]
             mask = self.held == k
-            if not mask.any():
-                continue
             if self.env.num_envs == 1:
                 actor.set_pose(Pose.create_from_pq(p, q))
                 actor.set_linear_velocity(lin)

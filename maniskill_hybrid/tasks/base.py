@@ -202,7 +202,10 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
 
     def target_categories(self) -> list[str]:
         """The category of this episode's target object, per parallel env."""
-        return self.pool.categories_of(self.pool.chosen[:, 0])
+        ids = self._target_category_ids[
+            torch.arange(self.num_envs, device=self.device), self.pool.chosen[:, 0]
+        ]
+        return [self.category_names[i] for i in ids.tolist()]
 
     def _build_goal_site(self):
         """A visual-only goal marker, or None. Tasks override."""

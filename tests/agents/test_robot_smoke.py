@@ -95,3 +95,19 @@ def test_maniskill_vector_env_adapter_on_cpu(robot_tasks: None) -> None:
     if step.truncated.all():
         assert not torch.equal(step.next_obs, step.obs)  # the final observation, not the reset one
     env.close()
+
+
+def test_demonstrations_fill_their_own_buffer(robot_tasks: None, tmp_path: Path) -> None:
+    from hybrid_agents.training.logger import CSV_NAME, read_metrics
+
+    run = tmp_path / "demos"
+    config = tiny_config(
+        run, env_id="HybridReach-v1", robot="uf850", total_env_steps=120, learning_starts=100,
+        max_episode_steps=50, demo_episodes=2, demo_ratio=0.25,
+        algo=AlgorithmConfig(hidden_sizes=(32, 32)),
+    )  # fmt: skip
+    summary = train(config)
+    assert summary["updates"] == 21
+    metrics = read_metrics(run / CSV_NAME)
+    assert metrics["demos/success_rate"][1] == [1.0]  # the scripted expert solves Reach
+    assert 2 <= metrics["demos/transitions"][1][0] <= 100  # two episodes of at most 50 steps
