@@ -34,7 +34,7 @@ from .checks import check_maniskill_kwargs
 from .configs import ROBOT_TASK_CONFIGS, RobotTaskConfig
 from .expert_plan import ExpertPlan
 from .state import TaskStateMixin
-from .step_state import NO_GRIP_DISTANCE, StepState
+from .step_state import StepState
 
 FAIL_REASONS = (
     "none",
@@ -435,15 +435,12 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
         obj_vel = self.pool.velocity_of(target)
         rotations = quat_to_matrix(torch.cat([tip[:, 3:], obj[:, 3:]]))  # one call for both
         axis, obj_rot = rotations[:n, :, 2], rotations[n:]
-        points, normals = self.pool.surface_of(target, obj, normals=True, rotation=obj_rot)
+        points = self.pool.surface_of(target, obj, rotation=obj_rot)
         gaps = points - tip[:, None, :3]
         gap_norms = torch.linalg.norm(gaps, dim=-1)
         nearest = gap_norms.argmin(dim=1, keepdim=True)
         tip_to_surface = gaps.gather(1, nearest[..., None].expand(-1, 1, 3))[:, 0]
         tip_to_object_dist = gap_norms.gather(1, nearest)[:, 0]
-        # The suction's own attach test: only surface that faces the cup can be taken.
-        facing = (normals * -axis[:, None, :]).sum(-1) >= self.suction.min_cos
-        tip_to_grip_dist = torch.where(facing, gap_norms, NO_GRIP_DISTANCE).amin(dim=1)
         is_grasped = self.suction.held == target
         object_to_goal = self.goal_pos - obj[:, :3]
         object_to_goal_dist = torch.linalg.norm(object_to_goal, dim=-1)
@@ -479,7 +476,6 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
             is_grasped=is_grasped,
             tip_to_surface=tip_to_surface,
             tip_to_object_dist=tip_to_object_dist,
-            tip_to_grip_dist=tip_to_grip_dist,
             object_to_goal_dist=object_to_goal_dist,
             initial_obj_pos=self.initial_obj_pos.clone(),
         )
@@ -546,19 +542,12 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
         drop what they had just attached (docs/benchmarks.md)."""
         contact_made = state.is_grasped | (self.suction.released & (self.suction.held < 0))
         phi = rewards.closeness(
-            torch.stack([self._approach_distance(state), state.object_to_goal_dist], dim=1)
+            torch.stack([state.tip_to_object_dist, state.object_to_goal_dist], dim=1)
         )
         transport = (
             0.5 * self._holding_credit(state).float() + 0.5 * contact_made.float() * phi[:, 1]
         )
         return torch.stack([phi[:, 0], transport], dim=1)
-
-    def _approach_distance(self, state: StepState) -> torch.Tensor:
-        """[N] the distance the approach potential closes: to the nearest surface point that
-        faces the cup (where suction can attach). Measured to any surface point, the approach
-        rewarded hovering beside an object as much as above its top, and policies came within
-        2 cm of the target in half their episodes yet attached in a few (docs/benchmarks.md)."""
-        return state.tip_to_grip_dist
 
     def _holding_credit(self, state: StepState) -> torch.Tensor:
         """[N] bool: where the transport potential's holding half counts. Tasks that end

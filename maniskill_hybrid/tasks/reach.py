@@ -44,10 +44,6 @@ class HybridReachEnv(HybridTaskEnv):
     def _success(self, state: StepState) -> torch.Tensor:
         return state.tip_to_object_dist < self.reach_threshold
 
-    def _approach_distance(self, state: StepState) -> torch.Tensor:
-        # Reach succeeds near any part of the surface: its approach closes that distance.
-        return state.tip_to_object_dist
-
     # Reach has one stage: no transport potential, no velocity reward.
     def _stage_potentials(self, state: StepState) -> torch.Tensor:
         approach = super()._stage_potentials(state)[:, 0]

@@ -13,8 +13,6 @@ from dataclasses import dataclass, fields
 import torch
 
 PREFIX = "state_"
-NO_GRIP_DISTANCE = 10.0
-"""m: ``tip_to_grip_dist`` when no surface faces the cup (far beyond the workspace)."""
 
 
 @dataclass
@@ -39,9 +37,6 @@ class StepState:
     """[N, 3] from the tip to the nearest sampled surface point of the target."""
     tip_to_object_dist: torch.Tensor
     """[N] length of ``tip_to_surface``."""
-    tip_to_grip_dist: torch.Tensor
-    """[N] from the tip to the nearest sampled surface point that faces the cup (its normal
-    within the suction's attach angle of the cup axis); ``NO_GRIP_DISTANCE`` when none does."""
     object_to_goal_dist: torch.Tensor
     """[N] from the target's centre to the goal."""
     initial_obj_pos: torch.Tensor

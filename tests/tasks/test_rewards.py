@@ -62,35 +62,6 @@ def _expert_until_held(env, seed):
     raise AssertionError("the expert never attached")
 
 
-def test_the_approach_closes_the_distance_to_surface_the_cup_can_take(env_cache):
-    """Pick's approach potential measures the tip's distance to surface facing the cup (the
-    suction's attach test), Reach's to any surface; the two agree where the expert attaches."""
-    env = env_cache("HybridPick-v1")
-    env.reset(seed=2)
-    expert = ScriptedExpert(env)
-    for _ in range(100):
-        _, _, terminated, _, info = env.step(expert.act())
-        grip, nearest = info["state_tip_to_grip_dist"][0], info["state_tip_to_object_dist"][0]
-        assert float(grip) >= float(nearest) - 1e-6
-        phi = float(env.unwrapped._prev_potential[0, 0])
-        assert phi == pytest.approx(float(rewards.closeness(grip)), abs=1e-5)
-        if bool(info["is_grasped"][0]) or bool(terminated[0]):
-            break
-    assert bool(info["is_grasped"][0]) and float(grip) < 0.01
-    # Tilt the cup past the horizontal: the target's top is nearest but no longer faces it.
-    env.reset(seed=2)
-    for _ in range(14):
-        _, _, _, _, info = env.step({"joint_vel": np.eye(6, dtype=np.float32)[4], "suction": 0})
-    gap = info["state_tip_to_grip_dist"][0] - info["state_tip_to_object_dist"][0]
-    assert float(gap) > 0.003
-    reach = env_cache("HybridReach-v1", num_distractors=0)
-    reach.reset(seed=0)
-    _, _, _, _, info = reach.step(ZERO)
-    assert float(reach.unwrapped._prev_potential[0, 0]) == pytest.approx(
-        float(rewards.closeness(info["state_tip_to_object_dist"][0])), abs=1e-5
-    )
-
-
 def test_dropping_the_target_gives_back_the_holding_credit(env_cache):
     """Attaching pays 0.5 transport potential; letting go anywhere but a Put's goal region
     takes it back, so attach-and-drop earns nothing."""
