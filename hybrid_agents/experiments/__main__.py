@@ -53,7 +53,8 @@ class ExperimentArgs:
     num_cpus: int | None = None
     """CPUs of the local cluster (default: all of this machine's)."""
     cpus_per_trial: float = 1.0
-    gpus_per_trial: float = 0.0
+    gpus_per_trial: float | None = None
+    """GPUs per trial (fractions share one); default: 1 where the cluster has GPUs, else 0."""
     max_concurrent: int | None = None
     """Trials running at once (default: as many as the resources allow)."""
     report: bool = False
@@ -84,7 +85,7 @@ def build(args: ExperimentArgs) -> tuple[Experiment, list[Trial]]:
         raise ExperimentError(f"--train-overrides must be a JSON object, got {overrides!r}")
     for name, value in (
         ("cpus-per-trial", args.cpus_per_trial),
-        ("gpus-per-trial", args.gpus_per_trial),
+        ("gpus-per-trial", 0.0 if args.gpus_per_trial is None else args.gpus_per_trial),
     ):
         if not value >= 0:
             raise ExperimentError(f"--{name} {value} must be >= 0")

@@ -115,7 +115,7 @@ def run_on_ray(
     out: Path,
     address: str | None = None,
     cpus_per_trial: float = 1.0,
-    gpus_per_trial: float = 0.0,
+    gpus_per_trial: float | None = None,
     max_concurrent: int | None = None,
     num_cpus: int | None = None,
 ) -> dict[str, int]:
@@ -129,6 +129,10 @@ def run_on_ray(
     try:
         progress = Progress(len(trials), counts["finished_before"])
         progress.show()
+        if gpus_per_trial is None:  # a GPU per trial where the cluster has any
+            import ray
+
+            gpus_per_trial = 1.0 if ray.cluster_resources().get("GPU", 0) >= 1 else 0.0
         failed = _fit(pending, name, out, {"cpu": cpus_per_trial, "gpu": gpus_per_trial},
                       max_concurrent, progress)  # fmt: skip
     finally:
