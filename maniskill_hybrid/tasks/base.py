@@ -86,6 +86,7 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
         reward_weights: rewards.RewardWeights | dict | None = None,
         action_space_format: str = "dict",
         time_limit: int | None = None,
+        failure_keeps_shaping: bool = False,
         **kwargs,
     ):
         check_maniskill_kwargs(kwargs)
@@ -142,6 +143,14 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
                 f"robot_init_qpos_noise must be a number in [0, 0.5] rad, got {robot_init_qpos_noise!r}"
             )
         self.robot_init_qpos_noise = float(robot_init_qpos_noise)
+        if not isinstance(failure_keeps_shaping, bool):
+            raise ValueError(
+                f"failure_keeps_shaping must be True or False, got {failure_keeps_shaping!r}"
+            )
+        self.failure_keeps_shaping = failure_keeps_shaping
+        """False (the default): a failure's potential is zero, so a crash gives back the stage
+        shaping gathered. True: a failure keeps it and costs only its penalties, so coming close
+        to the target before a crash is not worse than hovering away from it."""
         self.task_cfg: RobotTaskConfig = ROBOT_TASK_CONFIGS[uid]
         super().__init__(*args, robot_uids=uid, **kwargs)
         self._signed_weights = self._signed_weights.to(self.device)
@@ -483,7 +492,8 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
         terminated = success | fail
 
         phi = self._stage_potentials(state)
-        self._next_potential = torch.where(fail[:, None], torch.zeros_like(phi), phi)
+        gives_back = fail[:, None] & (not self.failure_keeps_shaping)
+        self._next_potential = torch.where(gives_back, torch.zeros_like(phi), phi)
         potential_gain = self._next_potential - self._prev_potential
         timeout = (self.elapsed_steps >= self.time_limit) & ~terminated
         terms = {

@@ -110,6 +110,31 @@ def test_failure_gives_back_the_shaping(env_cache):
     assert abs(gained - (0.0 - phi_start)) < 1e-4  # the failure state's potential is zero
 
 
+def test_a_failure_can_keep_the_shaping(env_cache):
+    """failure_keeps_shaping=True: the crash step's potential is the state's own, not zero."""
+    env = env_cache("HybridReach-v1", num_distractors=0, failure_keeps_shaping=True)
+    env.reset(seed=0)
+    phi_start = float(env.unwrapped._prev_potential[0, 0])
+    expert = ScriptedExpert(env)
+    gained = 0.0
+    for _ in range(6):
+        _, _, _, _, info = env.step(expert.act())
+        gained += float(info["reward_approach"][0])
+    for _ in range(100):  # the forearm into the table, as in the test above
+        _, _, terminated, _, info = env.step(
+            {"joint_vel": np.array([0, -1, -1, 0, 0, 0], np.float32), "suction": 0}
+        )
+        gained += float(info["reward_approach"][0])
+        if bool(terminated[0]):
+            break
+    assert bool(info["fail"][0])
+    phi_end = float(rewards.closeness(info["state_tip_to_object_dist"][0]))
+    assert phi_end > 0.01  # not the zero a failure has by default
+    assert abs(gained - (phi_end - phi_start)) < 1e-4
+    with pytest.raises(ValueError, match="failure_keeps_shaping must be True or False, got 1"):
+        env_cache("HybridReach-v1", failure_keeps_shaping=1)
+
+
 def test_moving_away_is_penalised_by_approach(env_cache):
     env = env_cache("HybridReach-v1", num_distractors=0)
     env.reset(seed=0)
