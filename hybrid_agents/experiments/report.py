@@ -110,7 +110,8 @@ def success_table(experiment: Experiment, summary: list[dict[str, Any]]) -> str:
             f"**{key} objects** (ours, success % mean ± std over seeds; paper in brackets)",
             "",
         ]
-        lines.append("| arm | " + " | ".join(t.removeprefix("Hybrid") for t in tasks) + " |")
+        names = [t.split(":")[-1].removeprefix("Hybrid").split("-v")[0] for t in tasks]
+        lines.append("| arm | " + " | ".join(names) + " |")
         lines.append("|---" * (len(tasks) + 1) + "|")
         for arm in experiment.arms:
             row = [str(arm)]
