@@ -1,7 +1,8 @@
 """Suction-cup mechanics: ON attaches an object touching the cup, OFF lets it go.
 
 Contact forces read zero until shapes interpenetrate, so the gate is geometric: the nearest of
-the object's sampled surface points must lie within ``attach_distance`` of the tip, and the
+the object's sampled surface points must lie within ``attach_distance`` of the cup's face (a
+disk of ``face_radius`` around the tip, so a tilted cup attaches when its rim touches), and the
 surface there must face the cup (its normal within ``max_angle_deg`` of the cup axis,
 reversed), as a real cup cannot seal on a face it meets edge-on.
 
@@ -24,10 +25,21 @@ from mani_skill.utils.structs.pose import Pose
 
 from ..geometry import quat_conj, quat_mul, quat_rotate, quat_to_matrix
 from ..objects.pool import ObjectPool
+from .cup import CUP_BELLOW
 
 SUCTION_MODES = ("drive", "kinematic")
 HELD_POSITION_ITERATIONS = 60
 HELD_VELOCITY_ITERATIONS = 8
+
+
+def face_distance(gaps: torch.Tensor, axis: torch.Tensor, radius: float) -> torch.Tensor:
+    """[N, P] distance of points (``gaps`` [N, P, 3] from the tip) to the cup's face: a disk of
+    ``radius`` around the tip, normal to the cup ``axis`` [N, 3]. A tilted cup touches a flat
+    surface with its rim first, up to radius x sin(tilt) before the tip would; measured from
+    the tip alone, a cup tilted by more than ~18 degrees could never come within 5 mm."""
+    axial = (gaps * axis[:, None, :]).sum(-1)
+    radial = torch.linalg.norm(gaps - axial[..., None] * axis[:, None, :], dim=-1)
+    return torch.sqrt(axial**2 + (radial - radius).clamp(min=0) ** 2)
 
 
 class SuctionCup:
@@ -41,6 +53,7 @@ class SuctionCup:
         mode: str,
         attach_distance: float = 0.005,
         max_angle_deg: float = 60.0,
+        face_radius: float = CUP_BELLOW[0],
     ):
         if mode not in SUCTION_MODES:
             raise ValueError(f"Unknown suction mode {mode!r}; allowed: {SUCTION_MODES}")
@@ -51,6 +64,8 @@ class SuctionCup:
         self.env, self.pool, self.mode = env, pool, mode
         self.arm, self.tip = arm, arm.tip
         self.attach_distance = attach_distance
+        self.face_radius = face_radius
+        """m: the cup's face is a disk of this radius around the tip; 0 measures from the tip."""
         self.min_cos = math.cos(math.radians(max_angle_deg))
         n, dev = env.num_envs, env.device
         self.held = torch.full((n,), -1, dtype=torch.long, device=dev)
@@ -107,7 +122,7 @@ class SuctionCup:
         )  # [N, A, 7]
         radius = self._bounding_radius.gather(1, candidates)
         centre_gap = torch.linalg.norm(poses[..., :3] - tip[:, None, :3], dim=-1) - radius
-        near = want[:, None] & (centre_gap <= self.attach_distance)  # [N, A]
+        near = want[:, None] & (centre_gap <= self.attach_distance + self.face_radius)  # [N, A]
         if not near.any():
             return
         axis = quat_to_matrix(tip[:, 3:])[:, :, 2]
@@ -116,7 +131,7 @@ class SuctionCup:
         for a in torch.nonzero(near.any(dim=0)).flatten().tolist():
             index = candidates[:, a]
             points, normals = self.pool.surface_of(index, poses[:, a], normals=True)
-            dist = torch.linalg.norm(points - tip[:, None, :3], dim=-1)  # [N, P]
+            dist = face_distance(points - tip[:, None, :3], axis, self.face_radius)  # [N, P]
             facing = (normals * -axis[:, None, :]).sum(-1) >= self.min_cos
             nearest = (
                 torch.where(facing, dist, torch.full_like(dist, float("inf"))).min(dim=1).values

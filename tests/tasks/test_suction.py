@@ -10,6 +10,7 @@ from maniskill_hybrid.expert import ScriptedExpert
 from maniskill_hybrid.geometry import quat_conj, quat_rotate
 from maniskill_hybrid.objects.catalog import MAX_OBJECT_MASS
 from maniskill_hybrid.objects.pool import _set_mass
+from maniskill_hybrid.robots.suction import face_distance
 
 from .conftest import make
 
@@ -107,3 +108,18 @@ def test_flat_state_vector_round_trip(env_cache):
     base.set_state(state)
     assert bool(base.suction.attached[0])
     assert torch.allclose(base.get_obs(), obs_before, atol=1e-4)
+
+
+def test_the_cup_face_is_a_disk_so_a_tilted_rim_can_touch():
+    """Distances are measured to the cup's face (radius 16 mm around the tip), not its centre."""
+
+    down = torch.tensor([[0.0, 0.0, -1.0]])
+    gaps = torch.tensor([[[0.0, 0.0, -0.003], [0.010, 0.0, -0.003], [0.020, 0.0, -0.003]]])
+    assert torch.allclose(
+        face_distance(gaps, down, 0.016), torch.tensor([[0.003, 0.003, 0.005]]), atol=1e-6
+    )
+    assert torch.allclose(face_distance(gaps, down, 0.0), torch.linalg.norm(gaps, dim=-1))
+    # Tilted 30 degrees, a flat surface 6 mm below the tip: the low rim is 2 mm above it.
+    tilt = torch.tensor([[0.5, 0.0, -(3**0.5) / 2]])
+    rim = torch.tensor([[[-0.016 * (3**0.5) / 2, 0.0, -0.006]]])  # below the low rim point
+    assert float(face_distance(rim, tilt, 0.016)) < 0.005 < float(torch.linalg.norm(rim))
