@@ -8,6 +8,7 @@ Writes ``<run-dir>/expert_success.csv``, ``.json`` and ``.md`` and ``videos/<tas
 from __future__ import annotations
 
 import json
+import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -50,7 +51,10 @@ def evaluate_expert(task: str, args: Args, run_dir: Path) -> dict:
     env = gym.make(task, **kwargs)
     expert = ScriptedExpert(env)
     results = []
-    for seed in tqdm(range(args.episodes), desc=f"{task} expert", leave=False):
+    interactive = sys.stderr.isatty()  # off a terminal, a line every 30 s, not every episode
+    bar = tqdm(range(args.episodes), desc=f"{task} expert", leave=False, ascii=not interactive,
+               mininterval=0.1 if interactive else 30.0)  # fmt: skip
+    for seed in bar:
         results.append(run_episode(env, expert, seed=seed))
     env.close()
     if args.video:
