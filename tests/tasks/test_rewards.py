@@ -88,8 +88,9 @@ def test_put_keeps_the_credit_for_its_release_in_the_region(env_cache):
     assert float(env.unwrapped._prev_potential[0, 1]) > 0.5
 
 
-def test_failure_gives_back_the_shaping(env_cache):
-    env = env_cache("HybridReach-v1", num_distractors=0)
+def _approach_then_crash(env) -> tuple[float, float, dict]:
+    """Six expert steps toward the target, then the forearm into the table: returns the
+    approach potential at the start, the approach rewards summed, and the failing step's info."""
     env.reset(seed=0)
     phi_start = float(env.unwrapped._prev_potential[0, 0])
     expert = ScriptedExpert(env)
@@ -98,7 +99,6 @@ def test_failure_gives_back_the_shaping(env_cache):
         _, _, _, _, info = env.step(expert.act())
         gained += float(info["reward_approach"][0])
     assert gained > 0
-    # Crash the forearm into the table: the step that fails returns the approach potential.
     for _ in range(100):
         _, _, terminated, _, info = env.step(
             {"joint_vel": np.array([0, -1, -1, 0, 0, 0], np.float32), "suction": 0}
@@ -107,27 +107,18 @@ def test_failure_gives_back_the_shaping(env_cache):
         if bool(terminated[0]):
             break
     assert bool(info["fail"][0])
+    return phi_start, gained, info
+
+
+def test_failure_gives_back_the_shaping(env_cache):
+    phi_start, gained, _ = _approach_then_crash(env_cache("HybridReach-v1", num_distractors=0))
     assert abs(gained - (0.0 - phi_start)) < 1e-4  # the failure state's potential is zero
 
 
 def test_a_failure_can_keep_the_shaping(env_cache):
     """failure_keeps_shaping=True: the crash step's potential is the state's own, not zero."""
     env = env_cache("HybridReach-v1", num_distractors=0, failure_keeps_shaping=True)
-    env.reset(seed=0)
-    phi_start = float(env.unwrapped._prev_potential[0, 0])
-    expert = ScriptedExpert(env)
-    gained = 0.0
-    for _ in range(6):
-        _, _, _, _, info = env.step(expert.act())
-        gained += float(info["reward_approach"][0])
-    for _ in range(100):  # the forearm into the table, as in the test above
-        _, _, terminated, _, info = env.step(
-            {"joint_vel": np.array([0, -1, -1, 0, 0, 0], np.float32), "suction": 0}
-        )
-        gained += float(info["reward_approach"][0])
-        if bool(terminated[0]):
-            break
-    assert bool(info["fail"][0])
+    phi_start, gained, info = _approach_then_crash(env)
     phi_end = float(rewards.closeness(info["state_tip_to_object_dist"][0]))
     assert phi_end > 0.01  # not the zero a failure has by default
     assert abs(gained - (phi_end - phi_start)) < 1e-4
