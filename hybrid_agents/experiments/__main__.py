@@ -28,7 +28,7 @@ from hybrid_agents.experiments.trials import ExperimentError, Trial, expand, val
 
 @dataclass
 class ExperimentArgs:
-    name: Annotated[str, tyro.conf.Positional]
+    name: Annotated[str, tyro.conf.Positional, tyro.conf.arg(metavar="NAME")]
     """An experiment (`list` shows them)."""
     profile: str = "cpu"
     """Budget: paper (45,000 episodes), cpu (about an hour here for table1's UF850 row), smoke."""
