@@ -18,6 +18,11 @@ nine terms, stated here and reported in ``info`` like the others) pays for finis
 ``transport`` counts from the first contact on (held, or held and released), so that Put's
 release at the goal keeps its value.
 
+The ``level`` form (env kwarg ``reward_form="level"``) pays the same two potentials every
+step instead, as ManiSkill's staged dense rewards do: being close, holding, and holding near
+the goal are worth more each step than the stage before, a failure ends that stream, and a
+success pays the best level for a whole episode on top of its bonus (``success_weight``).
+
 Penalties (``c``, each in [0, 1]): ``collision`` (arm with table/floor, itself, other objects),
 ``timeout`` (the last step of an episode that ran out), ``inclination`` (cup axis away from
 straight down), ``jerk`` (change of the continuous action), ``tilt`` (target rotated away from
@@ -34,6 +39,9 @@ import torch
 STAGE_TERMS = ("approach", "transport", "velocity")
 PENALTY_TERMS = ("collision", "timeout", "inclination", "jerk", "tilt", "workspace")
 REWARD_MODES = ("dense", "normalized_dense", "sparse", "none")
+REWARD_FORMS = ("progress", "level")
+"""How ``approach`` and ``transport`` pay: ``progress`` = potential differences (paid once, given
+back on a failure); ``level`` = the potentials themselves, paid every step (see ``level_weights``)."""
 
 
 @dataclass(frozen=True)
@@ -89,10 +97,29 @@ def closeness(distance: torch.Tensor, far: float = 0.3, near: float = 0.04) -> t
     return 1 - 0.5 * (torch.tanh(distance / far) + torch.tanh(distance / near))
 
 
-def signed_weights(w: RewardWeights) -> torch.Tensor:
+def level_weights() -> RewardWeights:
+    """Default weights of the ``level`` form: the stage weights a tenth of ``progress``'s, so that
+    a step's best stage reward (0.3 after scaling) stays below one collision's penalty (0.5)."""
+    return RewardWeights(approach=1.0, transport=2.0)
+
+
+def success_weight(w: RewardWeights, form: str = "progress", time_limit: int = 100) -> float:
+    """The success term's weight before scaling. In the ``level`` form a success also pays the
+    best stage level (approach + transport at 1) for ``time_limit`` steps: success ends the
+    episode, and without this an agent would rather hover short of it collecting levels."""
+    if form not in REWARD_FORMS:
+        raise ValueError(f"Unknown reward form {form!r}; allowed: {REWARD_FORMS}")
+    if form == "level":
+        return w.success + time_limit * (w.approach + w.transport)
+    return w.success
+
+
+def signed_weights(w: RewardWeights, form: str = "progress", time_limit: int = 100) -> torch.Tensor:
     """[9 + 1] weights of (stage terms, penalty terms, success), signs included, over scale."""
     values = (
-        [getattr(w, k) for k in STAGE_TERMS] + [-getattr(w, k) for k in PENALTY_TERMS] + [w.success]
+        [getattr(w, k) for k in STAGE_TERMS]
+        + [-getattr(w, k) for k in PENALTY_TERMS]
+        + [success_weight(w, form, time_limit)]
     )
     return torch.tensor(values, dtype=torch.float32) / w.scale
 
@@ -106,9 +133,9 @@ def combine(
     return torch.stack(columns, dim=1) @ weights
 
 
-def success_reward(w: RewardWeights) -> float:
+def success_reward(w: RewardWeights, form: str = "progress", time_limit: int = 100) -> float:
     """The success bonus after scaling: normalized_dense divides by it (a success step ~ 1)."""
-    return w.success / w.scale
+    return success_weight(w, form, time_limit) / w.scale
 
 
 def inclination(axis: torch.Tensor) -> torch.Tensor:

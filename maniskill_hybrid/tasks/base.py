@@ -87,6 +87,7 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
         action_space_format: str = "dict",
         time_limit: int | None = None,
         failure_keeps_shaping: bool = False,
+        reward_form: str = "progress",
         **kwargs,
     ):
         check_maniskill_kwargs(kwargs)
@@ -125,8 +126,16 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
                 f"Unknown action_space_format {action_space_format!r}; allowed: {ACTION_FORMATS}"
             )
         self.action_space_format = action_space_format
+        if reward_form not in rewards.REWARD_FORMS:
+            raise ValueError(
+                f"Unknown reward_form {reward_form!r}; allowed: {rewards.REWARD_FORMS}"
+            )
+        self.reward_form = reward_form
+        """``progress``: stage rewards are potential differences; ``level``: the potentials,
+        every step (``maniskill_hybrid.rewards``)."""
+        if reward_weights is None and reward_form == "level":
+            reward_weights = rewards.level_weights()
         self.reward_weights = rewards.RewardWeights.from_any(reward_weights)
-        self._signed_weights = rewards.signed_weights(self.reward_weights)
         if time_limit is not None and (
             isinstance(time_limit, bool) or not isinstance(time_limit, int) or time_limit < 1
         ):
@@ -134,6 +143,9 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
         self.time_limit = time_limit if time_limit is not None else self.registered_time_limit
         """The step the time-out penalty falls on. ``gym.make(..., max_episode_steps=N)`` sets
         only the truncating wrapper: pass ``time_limit=N`` too (``hybrid_agents`` does)."""
+        self._signed_weights = rewards.signed_weights(
+            self.reward_weights, reward_form, self.time_limit
+        )
         if (
             isinstance(robot_init_qpos_noise, bool)
             or not isinstance(robot_init_qpos_noise, (int, float))
@@ -494,11 +506,14 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
         phi = self._stage_potentials(state)
         gives_back = fail[:, None] & (not self.failure_keeps_shaping)
         self._next_potential = torch.where(gives_back, torch.zeros_like(phi), phi)
-        potential_gain = self._next_potential - self._prev_potential
+        if self.reward_form == "level":
+            stage_reward = self._next_potential
+        else:
+            stage_reward = self._next_potential - self._prev_potential
         timeout = (self.elapsed_steps >= self.time_limit) & ~terminated
         terms = {
-            "approach": potential_gain[:, 0],
-            "transport": potential_gain[:, 1],
+            "approach": stage_reward[:, 0],
+            "transport": stage_reward[:, 1],
             "velocity": self._velocity_reward(state, object_to_goal),
             "collision": (
                 contacts.arm_table
@@ -634,7 +649,7 @@ class HybridTaskEnv(TaskStateMixin, BaseEnv):
 
     def compute_normalized_dense_reward(self, obs: Any, action: torch.Tensor, info: dict):
         return self.compute_dense_reward(obs, action, info) / rewards.success_reward(
-            self.reward_weights
+            self.reward_weights, self.reward_form, self.time_limit
         )
 
     def compute_sparse_reward(self, obs: Any, action: torch.Tensor, info: dict):
