@@ -177,3 +177,40 @@ def test_weights_are_configurable_and_checked():
     assert w.success == 20.0 and w.scale == 10.0
     with pytest.raises(ValueError, match="bogus"):
         rewards.RewardWeights.from_any({"bogus": 1.0})
+
+
+def test_level_form_pays_the_potentials_every_step(env_cache):
+    """reward_form='level': approach and transport are the potentials themselves, and a success
+    pays the best level (approach + transport = 1 each) for the whole time limit on top."""
+    env = env_cache("HybridPick-v1", reward_form="level")
+    env.reset(seed=1)
+    base = env.unwrapped
+    w = base.reward_weights
+    assert (w.approach, w.transport) == (1.0, 2.0)  # the level form's own defaults
+    expert = ScriptedExpert(env)
+    held_levels = []
+    for _ in range(100):
+        _, reward, terminated, truncated, info = env.step(expert.act())
+        phi = base._next_potential[0]
+        assert float(info["reward_approach"][0]) == pytest.approx(float(phi[0]), abs=1e-6)
+        assert float(info["reward_transport"][0]) == pytest.approx(float(phi[1]), abs=1e-6)
+        if bool(info["is_grasped"][0]):
+            held_levels.append(float(info["reward_transport"][0]))
+        if bool(terminated[0] or truncated[0]):
+            break
+    assert bool(info["success"][0]) and min(held_levels) >= 0.5  # holding pays every step
+    success_weight = w.success + base.time_limit * (w.approach + w.transport)
+    assert rewards.success_reward(w, "level", base.time_limit) == success_weight / w.scale
+    stage = sum(getattr(w, k) * float(info[f"reward_{k}"][0]) for k in rewards.STAGE_TERMS)
+    penalty = sum(getattr(w, k) * float(info[f"reward_{k}"][0]) for k in rewards.PENALTY_TERMS)
+    assert float(reward[0]) == pytest.approx((stage - penalty + success_weight) / w.scale, abs=1e-4)
+
+
+def test_level_form_failure_pays_no_level(env_cache):
+    env = env_cache("HybridReach-v1", num_distractors=0, reward_form="level")
+    _, _, info = _approach_then_crash(env)
+    assert float(info["reward_approach"][0]) == 0.0  # a failure state is worth nothing
+    with pytest.raises(
+        ValueError, match=r"Unknown reward_form 'steps'; allowed: \('progress', 'level'\)"
+    ):
+        env_cache("HybridReach-v1", reward_form="steps")
