@@ -57,6 +57,9 @@ class EvaluateConfig:
     """Torch device: auto, cpu, cuda, ..."""
     env_kwargs: str | None = None
     """Replace the training run's extra gym.make kwargs (a JSON object)."""
+    env_id: str | None = None
+    """Evaluate on another env with the same spaces; default: the training run's. E.g. the
+    PyBullet twin of a SAPIEN task (pybullet/HybridReach-v1) for cross-simulator transfer."""
     video: bool = False
     """Record mp4 videos of the first episodes of each env (headless rgb_array rendering)."""
     video_dir: str | None = None
@@ -87,6 +90,11 @@ def _is_own_report(path: Path) -> bool:
     return isinstance(report, dict) and {"checkpoint", "env_id", "num_episodes"} <= set(report)
 
 
+def _env_tag(env_id: str, trained_id: str) -> str:
+    """Part of the default output name: the evaluation env when it is not the training one."""
+    return "" if env_id == trained_id else env_id.replace("/", "_") + "__"
+
+
 def _validate(args: EvaluateConfig) -> None:
     for name, value in (("num-trials", args.num_trials), ("num-envs", args.num_envs)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -103,17 +111,18 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
     config = TrainConfig.from_dict(checkpoint["config"])
     get_algorithm(checkpoint["algorithm"])  # an unknown algorithm fails before the env is built
     device = resolve_device(args.device)
-    ensure_registered(config.env_id)
+    env_id = args.env_id or config.env_id
+    ensure_registered(env_id)
     env_kwargs = build_env_kwargs(
         config.robot, None, args.env_kwargs if args.env_kwargs is not None else config.env_kwargs
     )
     split = args.object_split if args.object_split is not None else config.object_split
     if split is not None:
-        if env_accepts_kwarg(config.env_id, "object_split"):
+        if env_accepts_kwarg(env_id, "object_split"):
             env_kwargs["object_split"] = split
         else:
             warnings.warn(
-                f"{config.env_id} takes no object_split; evaluating without {split!r}", stacklevel=2
+                f"{env_id} takes no object_split; evaluating without {split!r}", stacklevel=2
             )
             split = None
     trained_kwargs = build_env_kwargs(config.robot, config.object_split, config.env_kwargs)
@@ -123,6 +132,8 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
         for key in sorted(set(trained_kwargs) | set(env_kwargs))
         if trained_kwargs.get(key) != env_kwargs.get(key)
     }
+    if env_id != config.env_id:
+        transfer["env_id"] = [config.env_id, env_id]
 
     checkpoint_path = Path(checkpoint["path"])
     run_dir = (
@@ -135,7 +146,7 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
         if args.output
         else run_dir
         / "eval"
-        / f"{checkpoint_path.stem}__{split or 'default'}__seed{args.seed}.json"
+        / f"{checkpoint_path.stem}__{_env_tag(env_id, config.env_id)}{split or 'default'}__seed{args.seed}.json"
     )
     if output.resolve() == checkpoint_path.resolve():
         raise ValueError(f"--output {output} would overwrite the checkpoint")
@@ -146,7 +157,7 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
     video_dir = (args.video_dir or str(output.with_suffix("")) + "_videos") if args.video else None
 
     env = make_vector_env(
-        config.env_id, args.num_envs, env_kwargs, device=device, sim_backend=config.sim_backend,
+        env_id, args.num_envs, env_kwargs, device=device, sim_backend=config.sim_backend,
         vectorization=config.vectorization, max_episode_steps=config.max_episode_steps,
         render_mode="rgb_array" if args.video else None, video_dir=video_dir,
     )  # fmt: skip
@@ -171,7 +182,7 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
 
     report = {
         "checkpoint": str(checkpoint_path),
-        "env_id": config.env_id,
+        "env_id": env_id,
         "robot": config.robot,
         "object_split": split,
         "algorithm": checkpoint["algorithm"],

@@ -5,9 +5,9 @@ the simulator's state (privileged: object poses, the goal) and moves the suction
 task-space waypoints: above the target's top face, down onto it with suction ON, then to the
 goal, and for Put down onto the region with suction OFF. Each task declares its plan
 (``expert_plan``, :class:`~maniskill_hybrid.tasks.expert_plan.ExpertPlan`). Damped least-squares differential IK
-(SAPIEN's Pinocchio model gives the Jacobian) turns the tip's desired twist into joint
+(the simulator's Jacobian: SAPIEN's Pinocchio model, PyBullet's own) turns the tip's desired twist into joint
 velocities, normalized by the arm's speed limits: exactly the action a learned policy emits.
-Single env, physx_cpu.
+Single env: physx_cpu, or the PyBullet twins.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from .geometry import quat_to_matrix
-from .tasks.base import HybridTaskEnv
+from .tasks.core import TaskCore
 
 DOWN = np.array([0.0, 0.0, -1.0])
 
@@ -49,7 +49,7 @@ class ScriptedExpert:
 
     def __init__(self, env, gains: ExpertGains | None = None):
         base = env.unwrapped
-        if not isinstance(base, HybridTaskEnv):
+        if not isinstance(base, TaskCore):
             raise ValueError(
                 f"ScriptedExpert needs a maniskill_hybrid task, got {type(base).__name__}"
             )
@@ -58,12 +58,8 @@ class ScriptedExpert:
         self.env = base
         self.gains = gains or ExpertGains()
         self.plan = base.expert_plan
-        art = base.agent.robot._objs[0]
-        self.model = art.create_pinocchio_model()
-        names = [link.name for link in base.agent.robot.get_links()]
-        self.tip_index = names.index(base.agent.tip_link_name)
-        self.speed_limits = np.asarray(base.agent.speed_limits, dtype=np.float64)
-        self.home = np.asarray(base.agent.home_qpos, dtype=np.float64)
+        self.speed_limits = np.asarray(base.arm_class.speed_limits, dtype=np.float64)
+        self.home = np.asarray(base.arm_class.home_qpos, dtype=np.float64)
         self.reset()
 
     def reset(self) -> None:
@@ -98,9 +94,8 @@ class ScriptedExpert:
         self, tip: np.ndarray, axis: np.ndarray, goal: np.ndarray, max_speed: float
     ) -> np.ndarray:
         g = self.gains
-        q = self.env.agent.robot.get_qpos()[0].numpy().astype(np.float64)
-        self.model.compute_full_jacobian(q)
-        jac = self.model.get_link_jacobian(self.tip_index, local=False)  # [6, dof], linear first
+        q = self.env._qpos()[0].numpy().astype(np.float64)
+        jac = self.env._tip_jacobian(q)  # [6, dof], linear first
         v = g.position_gain * (goal - tip)
         speed = np.linalg.norm(v)
         if speed > max_speed:
@@ -116,9 +111,9 @@ class ScriptedExpert:
 
     def act(self) -> dict[str, np.ndarray | int]:
         env, g = self.env, self.gains
-        tip_raw = env.agent.tip_raw_pose()[0].numpy()
-        tip = tip_raw[:3]
-        axis = env.agent.tip_axis()[0].numpy()
+        tip_raw = env._tip_pose()
+        tip = tip_raw[0, :3].numpy()
+        axis = quat_to_matrix(tip_raw[:, 3:])[0, :, 2].numpy()
         obj, grasp = self._target_state()
         held = bool(env.suction.held[0] == env.pool.chosen[0, 0])
         goal = env.goal_pos[0].numpy()

@@ -215,16 +215,19 @@ class ObjectPool:
                 spec = self.specs[self.spec_index[i, k]]
                 friction = float(rng[i].uniform(*spec.friction_range))
                 mass = float(rng[i].uniform(*spec.mass_range))
-                body = self.actors[k]._bodies[i if self.env.gpu_sim_enabled else 0]
-                material = sapien.physx.PhysxMaterial(friction, friction, 0.0)
-                for shape in body.get_collision_shapes():
-                    shape.set_physical_material(material)
                 self.friction[i, k] = friction
-                if not self.env.gpu_sim_enabled:
-                    _set_mass(body, mass)
-                    self.mass[i, k] = mass
-                else:
-                    self.mass[i, k] = float(body.mass)
+                self.mass[i, k] = self._apply_physics(int(i), int(k), friction, mass)
+
+    def _apply_physics(self, i: int, k: int, friction: float, mass: float) -> float:
+        """Give object ``k`` of env ``i`` its drawn friction and mass; returns the mass it has."""
+        body = self.actors[k]._bodies[i if self.env.gpu_sim_enabled else 0]
+        material = sapien.physx.PhysxMaterial(friction, friction, 0.0)
+        for shape in body.get_collision_shapes():
+            shape.set_physical_material(material)
+        if self.env.gpu_sim_enabled:
+            return float(body.mass)
+        _set_mass(body, mass)
+        return mass
 
     # -- per step -----------------------------------------------------------------------------
     def raw_poses(self) -> torch.Tensor:

@@ -45,6 +45,9 @@ def face_distance(gaps: torch.Tensor, axis: torch.Tensor, radius: float) -> torc
 class SuctionCup:
     """Batched suction state and the attach / release logic for one arm."""
 
+    modes: tuple[str, ...] = SUCTION_MODES
+    """How this simulator can hold what is attached (a PyBullet twin adds its own)."""
+
     def __init__(
         self,
         env,
@@ -55,8 +58,8 @@ class SuctionCup:
         max_angle_deg: float = 60.0,
         face_radius: float = CUP_BELLOW[0],
     ):
-        if mode not in SUCTION_MODES:
-            raise ValueError(f"Unknown suction mode {mode!r}; allowed: {SUCTION_MODES}")
+        if mode not in self.modes:
+            raise ValueError(f"Unknown suction mode {mode!r}; allowed: {self.modes}")
         if mode == "drive" and env.gpu_sim_enabled:
             raise ValueError(
                 "suction mode 'drive' needs physx_cpu; use 'kinematic' under GPU simulation"
@@ -148,7 +151,7 @@ class SuctionCup:
             rel_q = quat_mul(q_inv, obj[3:])
             self.grasp_pose[i] = torch.cat([rel_p, rel_q])
             self.held[i] = k
-            if self.mode == "drive":
+            if self.mode != "kinematic":  # a joint holds it (a drive, a constraint)
                 self._create_drive(i, k)
 
     # -- holding --------------------------------------------------------------------------------
@@ -250,7 +253,7 @@ class SuctionCup:
             src = torch.as_tensor(state[key], device=dst.device)
             src = src if src.shape[0] == len(env_idx) else src[env_idx]
             dst[env_idx] = src.reshape(len(env_idx), *dst.shape[1:]).to(dst.dtype)
-        if self.mode == "drive":
+        if self.mode != "kinematic":  # a joint holds it (a drive, a constraint)
             for i in env_idx.tolist():
                 if int(self.held[i]) >= 0:
                     self._create_drive(i, int(self.held[i]))

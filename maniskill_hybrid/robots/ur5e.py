@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import os
-import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -19,6 +17,7 @@ import sapien
 from mani_skill.agents.base_agent import Keyframe
 from mani_skill.agents.registration import register_agent
 
+from ..io import write_cached
 from .cup import assemble, cup_xml
 from .paths import package_dir
 from .suction_arm import SuctionArm
@@ -113,22 +112,4 @@ def ur5e_urdf_path() -> Path:
         ) from None
     text = build_ur5e(package)
     digest = hashlib.sha1(text.encode()).hexdigest()[:12]
-    name = f"ur5e_suction_{digest}.urdf"  # keyed by content: concurrent processes agree
-    cache = (
-        Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-        / "maniskill_hybrid"
-        / "ur5e"
-    )
-    for folder in (cache, Path(tempfile.gettempdir()) / "maniskill_hybrid" / "ur5e"):
-        path = folder / name
-        if path.exists():
-            return path
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_text(text)
-            os.replace(tmp, path)
-            return path
-        except OSError:  # a read-only home: fall back to the temp folder
-            continue
-    raise OSError(f"cannot write the UR5e description to {cache} or the temp folder")
+    return write_cached(f"ur5e/ur5e_suction_{digest}.urdf", text)  # keyed by content

@@ -7,12 +7,29 @@ import torch
 from mani_skill.utils.registration import register_env
 
 from .base import HybridTaskEnv
+from .core import GoalMarker, TaskCore
 from .expert_plan import ExpertPlan
 from .step_state import StepState
 
 
+class MoveTask(TaskCore):
+    """The rules of HybridMove-v1, whatever simulates it (see ``HybridMoveEnv``)."""
+
+    goal_threshold = 0.03
+    expert_plan = ExpertPlan()
+    goal_marker = GoalMarker("sphere", goal_threshold)
+
+    def _sample_goal(
+        self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray
+    ) -> np.ndarray:
+        return self._sample_table_goal(rng, target_xy, target_half)
+
+    def _success(self, state: StepState) -> torch.Tensor:
+        return self._held_at_goal(state, self.goal_threshold)
+
+
 @register_env("HybridMove-v1", max_episode_steps=100)
-class HybridMoveEnv(HybridTaskEnv):
+class HybridMoveEnv(MoveTask, HybridTaskEnv):
     """
     **Task Description:**
     Take the target object by suction and carry it, held, to a goal on the table (green
@@ -29,17 +46,3 @@ class HybridMoveEnv(HybridTaskEnv):
     **Fail Conditions:**
     - as in HybridReach-v1
     """
-
-    goal_threshold = 0.03
-    expert_plan = ExpertPlan()
-
-    def _build_goal_site(self):
-        return self._build_goal_sphere(self.goal_threshold)
-
-    def _sample_goal(
-        self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray
-    ) -> np.ndarray:
-        return self._sample_table_goal(rng, target_xy, target_half)
-
-    def _success(self, state: StepState) -> torch.Tensor:
-        return self._held_at_goal(state, self.goal_threshold)

@@ -3,58 +3,23 @@
 from __future__ import annotations
 
 import numpy as np
-import sapien
 import torch
 from mani_skill.utils.registration import register_env
 
 from .base import HybridTaskEnv
+from .core import GoalMarker, TaskCore
 from .expert_plan import ExpertPlan
 from .step_state import StepState
 
 
-@register_env("HybridPut-v1", max_episode_steps=100)
-class HybridPutEnv(HybridTaskEnv):
-    """
-    **Task Description:**
-    Take the target object by suction, carry it to the goal region (green disc on the table),
-    turn suction off there, and leave it resting inside the region.
-
-    **Randomizations:**
-    - objects, poses, masses and friction as in HybridReach-v1
-    - the goal region's centre: in the spawn region, at least ``goal_clearance`` (0.12 m)
-      from the target
-
-    **Success Conditions:**
-    - the target has been released (it was held, suction is now off), its centre lies within
-      ``region_radius`` (0.05 m) of the region's centre in xy, it rests on the table
-      (centre at most 0.015 m above its resting height) and it is still (speed < 0.05 m/s)
-
-    **Fail Conditions:**
-    - as in HybridReach-v1
-    """
+class PutTask(TaskCore):
+    """The rules of HybridPut-v1, whatever simulates it (see ``HybridPutEnv``)."""
 
     region_radius = 0.05
+    goal_marker = GoalMarker("disc", region_radius)
     expert_plan = ExpertPlan(release_at_goal=True)
     rest_speed = 0.05
     rest_height_tolerance = 0.015
-
-    def _build_goal_site(self):
-        # A flat disc: SAPIEN cylinders run along x, so the visual is turned upright locally
-        # (the site's own pose is then set with an identity rotation).
-        builder = self.scene.create_actor_builder()
-        builder.add_cylinder_visual(
-            sapien.Pose(q=[0.7071068, 0, 0.7071068, 0]),
-            radius=self.region_radius,
-            half_length=0.001,
-            material=sapien.render.RenderMaterial(base_color=[0.1, 0.9, 0.2, 0.8]),
-        )
-        builder.initial_pose = sapien.Pose(p=[0, 0, 0.001])
-        return builder.build_kinematic(name="goal_site")
-
-    def _marker_position(self, goal: torch.Tensor) -> torch.Tensor:
-        marker = goal.clone()
-        marker[:, 2] = 0.001
-        return marker
 
     def _sample_goal(
         self, rng: np.random.RandomState, target_xy: np.ndarray, target_half: np.ndarray
@@ -84,3 +49,25 @@ class HybridPutEnv(HybridTaskEnv):
         resting = (state.obj[:, 2] - self.goal_pos[:, 2]).abs() < self.rest_height_tolerance
         still = torch.linalg.norm(state.obj_vel, dim=-1) < self.rest_speed
         return self._released_in_region(state) & resting & still
+
+
+@register_env("HybridPut-v1", max_episode_steps=100)
+class HybridPutEnv(PutTask, HybridTaskEnv):
+    """
+    **Task Description:**
+    Take the target object by suction, carry it to the goal region (green disc on the table),
+    turn suction off there, and leave it resting inside the region.
+
+    **Randomizations:**
+    - objects, poses, masses and friction as in HybridReach-v1
+    - the goal region's centre: in the spawn region, at least ``goal_clearance`` (0.12 m)
+      from the target
+
+    **Success Conditions:**
+    - the target has been released (it was held, suction is now off), its centre lies within
+      ``region_radius`` (0.05 m) of the region's centre in xy, it rests on the table
+      (centre at most 0.015 m above its resting height) and it is still (speed < 0.05 m/s)
+
+    **Fail Conditions:**
+    - as in HybridReach-v1
+    """

@@ -7,29 +7,13 @@ import torch
 from mani_skill.utils.registration import register_env
 
 from .base import HybridTaskEnv
+from .core import TaskCore
 from .expert_plan import ExpertPlan
 from .step_state import StepState
 
 
-@register_env("HybridReach-v1", max_episode_steps=100)
-class HybridReachEnv(HybridTaskEnv):
-    """
-    **Task Description:**
-    Bring the suction tip of the arm to the target object, one of several objects on the table.
-    The suction command is part of the action but not needed here.
-
-    **Randomizations:**
-    - which objects of the split appear (target + ``num_distractors``), their positions
-      (non-overlapping, in the spawn region), yaw, mass and friction
-    - the arm's initial joint positions (home + N(0, ``robot_init_qpos_noise``))
-
-    **Success Conditions:**
-    - the tip is within ``reach_threshold`` (0.02 m) of the target's surface
-
-    **Fail Conditions:**
-    - a link other than the base touches the table or floor; the arm touches itself; a joint
-      comes within ``joint_limit_margin`` of a limit; the target leaves the workspace
-    """
+class ReachTask(TaskCore):
+    """The rules of HybridReach-v1, whatever simulates it (see ``HybridReachEnv``)."""
 
     reach_threshold = 0.02
     expert_plan = ExpertPlan(attach=False)
@@ -54,3 +38,24 @@ class HybridReachEnv(HybridTaskEnv):
 
     def _stages(self, state: StepState) -> dict[str, torch.Tensor]:
         return dict(approached=state.tip_to_object_dist < 2 * self.reach_threshold)
+
+
+@register_env("HybridReach-v1", max_episode_steps=100)
+class HybridReachEnv(ReachTask, HybridTaskEnv):
+    """
+    **Task Description:**
+    Bring the suction tip of the arm to the target object, one of several objects on the table.
+    The suction command is part of the action but not needed here.
+
+    **Randomizations:**
+    - which objects of the split appear (target + ``num_distractors``), their positions
+      (non-overlapping, in the spawn region), yaw, mass and friction
+    - the arm's initial joint positions (home + N(0, ``robot_init_qpos_noise``))
+
+    **Success Conditions:**
+    - the tip is within ``reach_threshold`` (0.02 m) of the target's surface
+
+    **Fail Conditions:**
+    - a link other than the base touches the table or floor; the arm touches itself; a joint
+      comes within ``joint_limit_margin`` of a limit; the target leaves the workspace
+    """

@@ -32,11 +32,11 @@ SEEDS = (1, 2)
 
 def lift_env(monkeypatch, specs):
     """HybridPick-v1 whose pool is exactly ``specs``, and a way to make pool slot k the target."""
-    import maniskill_hybrid.tasks.base as task_base
+    import maniskill_hybrid.tasks.core as task_core
 
     specs = list(specs)
     split = specs[0].split
-    monkeypatch.setattr(task_base, "load_catalog", lambda _split: specs)
+    monkeypatch.setattr(task_core, "load_catalog", lambda _split: specs)
     env = make("HybridPick-v1", object_split=split, num_distractors=0, pool_size=len(specs))
     monkeypatch.undo()
     pool = env.unwrapped.pool

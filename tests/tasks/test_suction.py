@@ -90,8 +90,10 @@ def test_state_dict_restores_suction(env_cache):
     base.set_state_dict(state)
     assert bool(base.suction.attached[0])
     rel = object_in_tip_frame(base)
+    # Lift (a sweep of the base joint would drag it, held 4 cm above the table, through the
+    # distractors): unheld, it would stay on the table, centimetres from the cup.
     for _ in range(5):
-        env.step({"joint_vel": np.asarray([0.8, 0, 0, 0, 0, 0], np.float32), "suction": 1})
+        env.step({"joint_vel": np.asarray([0, 0.5, 0, 0, 0, 0], np.float32), "suction": 1})
     assert torch.linalg.norm(object_in_tip_frame(base) - rel) < 2e-3  # held again, rigidly
 
 

@@ -1,0 +1,133 @@
+"""The PyBullet twins: same arguments, same first state as SAPIEN, reproducible, suction works."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import maniskill_hybrid  # noqa: F401  (registers the tasks)
+from maniskill_hybrid import ROBOTS, TASK_IDS
+from maniskill_hybrid.expert import ScriptedExpert, run_episode
+
+pytest.importorskip("pybullet")
+
+BULLET = {task: f"pybullet/{task}" for task in TASK_IDS}
+
+
+@pytest.fixture(scope="module")
+def bullet_envs():
+    cache: dict = {}
+
+    def get(task: str, robot: str = "uf850", **kwargs) -> gym.Env:
+        key = (task, robot, tuple(sorted(kwargs.items())))
+        if key not in cache:
+            cache[key] = gym.make(BULLET[task], robot_uids=robot, **kwargs)
+        return cache[key]
+
+    yield get
+    for env in cache.values():
+        env.close()
+
+
+@pytest.mark.parametrize("robot", sorted(ROBOTS))
+@pytest.mark.parametrize("task", TASK_IDS)
+def test_every_task_and_arm_steps_and_resets_reproducibly(bullet_envs, task, robot):
+    env = bullet_envs(task, robot)
+    actions = [env.action_space.sample() for _ in range(4)]
+    runs = []
+    for _ in range(2):
+        obs, _ = env.reset(seed=7)
+        trace = [obs]
+        for action in actions:
+            obs, reward, terminated, truncated, info = env.step(action)
+            trace.append(obs)
+            assert np.isfinite(reward) and obs.shape == env.observation_space.shape
+            if terminated or truncated:
+                break
+        runs.append(np.stack(trace))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert info["target_category"] < len(env.unwrapped.category_names)
+
+
+@pytest.mark.parametrize(
+    "task, robot",
+    [(task, "uf850") for task in TASK_IDS] + [("HybridPick-v1", r) for r in sorted(ROBOTS)],
+)
+def test_first_state_matches_sapien(bullet_envs, task, robot):
+    """One seed gives the same objects, poses, goal and arm start on both simulators, so the
+    first observations agree (forward kinematics of the same URDF) and the infos share keys."""
+    bullet = bullet_envs(task, robot)
+    sapien = gym.make(task, robot_uids=robot, num_envs=1)
+    try:
+        for seed in (0, 11):
+            obs_b, info_b = bullet.reset(seed=seed)
+            obs_s, info_s = sapien.reset(seed=seed)
+            np.testing.assert_allclose(obs_b, obs_s[0].numpy(), atol=1e-4)
+            assert set(info_b) == set(info_s) - {"reconfigure"}  # ManiSkill's own flag
+            assert bullet.unwrapped.target_categories() == sapien.unwrapped.target_categories()
+        action = {"joint_vel": np.full(bullet.unwrapped.agent.dof, 0.2, np.float32), "suction": 0}
+        _, _, _, _, info_b = bullet.step(action)
+        _, _, _, _, info_s = sapien.step(action)
+        assert set(info_b) == set(info_s)
+    finally:
+        sapien.close()
+
+
+@pytest.mark.parametrize("task", TASK_IDS)
+def test_the_scripted_expert_solves_every_task(bullet_envs, task):
+    env = bullet_envs(task)
+    result = run_episode(env, ScriptedExpert(env), seed=3)
+    assert result["success"], result
+
+
+def test_suction_attaches_and_releases(bullet_envs):
+    env = bullet_envs("HybridPick-v1")
+    env.reset(seed=1)
+    expert = ScriptedExpert(env)
+    for _ in range(100):
+        _, _, terminated, _, info = env.step(expert.act())
+        if info["is_grasped"]:
+            break
+    assert info["is_grasped"] and not terminated
+    base = env.unwrapped
+    lifted = None
+    for _ in range(6):  # held: the target rises with the tip
+        _, _, _, _, info = env.step(expert.act())
+        lifted = float(base.pool.raw_pose_of(base.pool.chosen[:, 0])[0, 2])
+    assert info["is_grasped"] and lifted > float(base.initial_obj_pos[0, 2]) + 0.01
+    dof = base.agent.dof
+    _, _, _, _, info = env.step({"joint_vel": np.zeros(dof, np.float32), "suction": 0})
+    assert not info["is_grasped"]
+    for _ in range(10):
+        _, _, _, _, info = env.step({"joint_vel": np.zeros(dof, np.float32), "suction": 0})
+    dropped = float(base.pool.raw_pose_of(base.pool.chosen[:, 0])[0, 2])
+    assert dropped < lifted - 0.01  # let go, it falls
+    assert bool(base.suction.released[0])
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"robot_uids": "ur10"}, "Unknown robot 'ur10'"),
+        ({"object_split": "test"}, "Unknown object_split 'test'"),
+        ({"reward_form": "steps"}, "Unknown reward_form 'steps'"),
+        ({"num_distractors": 9}, "num_distractors must be an int in"),
+        ({"obs_mode": "rgb"}, "Unknown obs_mode 'rgb'; allowed: \\('state',\\)"),
+        ({"suction_mode": "drive"}, "Unknown suction_mode 'drive'; allowed: \\('constraint',\\)"),
+    ],
+)
+def test_bad_arguments_are_refused_as_on_sapien(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        gym.make(BULLET["HybridPick-v1"], **kwargs)
+
+
+def test_renders_headless(bullet_envs):
+    env = gym.make(BULLET["HybridPut-v1"], render_mode="rgb_array")
+    try:
+        env.reset(seed=0)
+        frame = env.render()
+        assert frame.shape == (512, 512, 3) and frame.dtype == np.uint8
+        assert frame.std() > 5  # a scene, not a blank image
+    finally:
+        env.close()
