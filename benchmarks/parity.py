@@ -9,6 +9,8 @@ Sections (``--sections``, all by default except ``transfer``):
   ratio PyBullet / SAPIEN per cell.
 - ``replay``: the SAPIEN expert's Reach actions replayed open-loop in PyBullet from the same
   seed; joint-position RMS error and tip-position error per arm over the episode.
+- ``slip``: the heaviest object mass (0.6 kg) lifted by the expert on the UF850, then swung
+  at full speed; the largest displacement of the object in the tip frame, on both.
 - ``throughput``: env steps/s of both under random actions, resets included, in one process.
 - ``transfer``: each ``--policies`` run folder evaluated over ``--trials`` episodes on the env
   it was trained on and on its twin (``hybrid_agents.evaluate --env-id``); the success drop.
@@ -33,7 +35,9 @@ from maniskill_hybrid import ROBOTS, TASK_IDS
 from maniskill_hybrid.expert import ScriptedExpert, run_episode
 from maniskill_hybrid.io import atomic_write_text
 
-SECTIONS = ("expert", "replay", "throughput", "transfer")
+SECTIONS = ("expert", "replay", "slip", "throughput", "transfer")
+SWINGS = ([0.8, 0, 0, 0, 0, 0], [-0.8, 0, 0, 0, 0.5, 1.0], [0.5, 0, 0, 1.0, -0.5, -1.0])
+"""Fast base and wrist rotations, back and forth (4 steps each), with the object held."""
 
 
 @dataclass
@@ -45,7 +49,7 @@ class Args:
     replay_episodes: int = 10
     """Reach episodes replayed per arm."""
     throughput_steps: int = 2000
-    sections: tuple[str, ...] = ("expert", "replay", "throughput")
+    sections: tuple[str, ...] = ("expert", "replay", "slip", "throughput")
     policies: tuple[str, ...] = ()
     """Run folders (or checkpoints) for the transfer section."""
     trials: int = 100
@@ -121,6 +125,57 @@ def replay_section(args: Args) -> list[dict]:
     return rows
 
 
+def _object_in_tip_frame(base) -> np.ndarray:
+    from maniskill_hybrid.geometry import quat_conj, quat_rotate
+
+    tip = base._tip_pose()[0]
+    obj = base.pool.raw_pose_of(base.pool.chosen[:, 0])[0]
+    return quat_rotate(quat_conj(tip[None, 3:]), (obj[:3] - tip[:3])[None])[0].numpy()
+
+
+def slip_section(args: Args) -> list[dict]:
+    from maniskill_hybrid.objects.catalog import MAX_OBJECT_MASS
+
+    rows = []
+    for seed in range(3):
+        row = {"seed": seed}
+        for name, bullet in (("sapien", False), ("pybullet", True)):
+            env = make("HybridPick-v1", "uf850", bullet)
+            base = env.unwrapped
+            env.reset(seed=seed)
+            k = int(base.pool.chosen[0, 0])
+            base.pool._apply_physics(0, k, float(base.pool.friction[0, k]), MAX_OBJECT_MASS)
+            expert = ScriptedExpert(env)
+            for _ in range(100):
+                _, _, terminated, _, info = env.step(expert.act())
+                if bool(np.any(np.asarray(info["is_grasped"]))) or bool(
+                    np.any(np.asarray(terminated))
+                ):
+                    break
+            start, slip = _object_in_tip_frame(base), 0.0
+            actions = [expert.act for _ in range(10)]
+            actions += [
+                lambda a=a: {"joint_vel": np.asarray(a, np.float32), "suction": 1}
+                for a in SWINGS
+                for _ in range(4)
+            ]
+            for act in actions:
+                env.step(act())
+                if not bool((base.suction.held == base.pool.chosen[:, 0]).any()):
+                    slip = float("inf")  # dropped
+                    break
+                slip = max(slip, float(np.linalg.norm(_object_in_tip_frame(base) - start)))
+            env.close()
+            row[name] = slip
+        rows.append(row)
+        print(
+            f"slip seed {seed}: sapien {row['sapien'] * 1000:.2f} mm, "
+            f"pybullet {row['pybullet'] * 1000:.2f} mm",
+            flush=True,
+        )
+    return rows
+
+
 def throughput_section(args: Args) -> list[dict]:
     rows = []
     for task in args.tasks:
@@ -132,7 +187,7 @@ def throughput_section(args: Args) -> list[dict]:
             start = time.perf_counter()
             for _ in range(args.throughput_steps):
                 _, _, terminated, truncated, _ = env.step(env.action_space.sample())
-                if bool(np.any(terminated)) or bool(np.any(truncated)):
+                if bool(np.any(np.asarray(terminated))) or bool(np.any(np.asarray(truncated))):
                     env.reset()
             row[name] = args.throughput_steps / (time.perf_counter() - start)
             env.close()
@@ -198,6 +253,12 @@ def markdown(results: dict) -> str:
                 f"{r['tip_error_mean_m'] * 1000:.1f} / {r['tip_error_max_m'] * 1000:.1f} |"
             )
         lines.append("")
+    if "slip" in results:
+        lines += ["## Slip of a 0.6 kg object swung at full speed (UF850)", ""]
+        lines += ["| seed | SAPIEN (mm) | PyBullet (mm) |", "|---|---|---|"]
+        for r in results["slip"]:
+            lines.append(f"| {r['seed']} | {r['sapien'] * 1000:.2f} | {r['pybullet'] * 1000:.2f} |")
+        lines.append("")
     if "throughput" in results:
         lines += ["## Env steps/s (UF850, random actions, resets included)", ""]
         lines += ["| task | SAPIEN | PyBullet |", "|---|---|---|"]
@@ -228,6 +289,7 @@ def main(args: Args) -> dict:
     runners = {
         "expert": expert_section,
         "replay": replay_section,
+        "slip": slip_section,
         "throughput": throughput_section,
         "transfer": transfer_section,
     }

@@ -54,7 +54,8 @@ class BulletArm:
         self.dof = len(self.joints)
         self.limits = np.array([[joints[j][8], joints[j][9]] for j in self.joints], np.float64)
         self.tip_link = self.link_index[arm.tip_link_name]
-        self.cup_links = {self.link_index[arm.cup_link_name], self.tip_link}
+        self.cup_link = self.link_index[arm.cup_link_name]
+        self.cup_links = {self.cup_link, self.tip_link}
         self.base_links = {self.link_index[name] for name in arm.base_link_names}
         pb.changeDynamics(
             self.body,

@@ -31,6 +31,7 @@ from .objects import BulletPool
 from .suction import BulletContacts, BulletSuctionCup
 
 SIM_FREQ, CONTROL_FREQ = 100, 20
+PHYSICS_SUBSTEPS, CONSTRAINT_ERP = 4, 0.8
 TABLE_CENTRE = (-0.12, 0.0, -TABLE_HEIGHT / 2)
 TABLE_HALF = (1.209 / 2, 2.418 / 2, TABLE_HEIGHT / 2)
 """The box ManiSkill's ``TableSceneBuilder`` collides with, turned as it turns it."""
@@ -92,7 +93,15 @@ class BulletTaskEnv(TaskCore, gym.Env):
         pb.setGravity(0, 0, -9.81, physicsClientId=self.client)
         pb.setTimeStep(1.0 / SIM_FREQ, physicsClientId=self.client)
         # Pairs sorted by body, not by creation order: the same seed steps alike after any history.
-        pb.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=self.client)
+        # Each 100 Hz step in 4 substeps, and constraint errors corrected at 0.8 a substep
+        # (PyBullet's default 0.2): a 0.6 kg object then slips < 1 mm on the cup under
+        # full-speed motion instead of ~3 cm (benchmarks/parity.py --sections slip).
+        pb.setPhysicsEngineParameter(
+            deterministicOverlappingPairs=1,
+            numSubSteps=PHYSICS_SUBSTEPS,
+            erp=CONSTRAINT_ERP,
+            physicsClientId=self.client,
+        )
         self._build_world()
         self.agent = BulletArm(self.client, self.arm_class, self.task_cfg.base_pose, CONTROL_FREQ)
         self.agent.tip = None

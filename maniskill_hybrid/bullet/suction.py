@@ -29,27 +29,42 @@ class BulletSuctionCup(SuctionCup):
         self.client = pool.client
 
     def _create_drive(self, env_i: int, k: int) -> None:
-        g = self.grasp_pose[env_i].tolist()
-        w, x, y, z = g[3:]
+        # Held by the cup link (0.1 kg), not the massless tip frame: a constraint between a
+        # 1e-4 kg link and a 0.6 kg object converges poorly and lets it slip centimetres. The
+        # frames are today's relative pose, from the cup's centre of mass (PyBullet's frame).
+        c, arm, body = self.client, self.arm, self.pool.bodies[k]
+        cup = pb.getLinkState(arm.body, arm.cup_link, physicsClientId=c)
+        obj = pb.getBasePositionAndOrientation(body, physicsClientId=c)
+        inv_p, inv_q = pb.invertTransform(cup[0], cup[1])
+        rel_p, rel_q = pb.multiplyTransforms(inv_p, inv_q, obj[0], obj[1])
         cid = pb.createConstraint(
-            self.arm.body,
-            self.arm.tip_link,
-            self.pool.bodies[k],
+            arm.body,
+            arm.cup_link,
+            body,
             -1,
             pb.JOINT_FIXED,
             [0, 0, 0],
-            parentFramePosition=g[:3],
+            parentFramePosition=rel_p,
             childFramePosition=[0, 0, 0],
-            parentFrameOrientation=[x, y, z, w],
-            physicsClientId=self.client,
+            parentFrameOrientation=rel_q,
+            physicsClientId=c,
         )
-        pb.changeConstraint(cid, maxForce=HOLD_FORCE, physicsClientId=self.client)
-        self._drives[env_i] = cid
+        pb.changeConstraint(cid, maxForce=HOLD_FORCE, physicsClientId=c)
+        self._set_cup_collisions(body, False)  # sealed on it: the cup no longer pushes it off
+        self._drives[env_i] = (cid, body)
 
     def _remove_drive(self, env_i: int) -> None:
-        cid = self._drives.pop(env_i, None)
-        if cid is not None:
+        entry = self._drives.pop(env_i, None)
+        if entry is not None:
+            cid, body = entry
             pb.removeConstraint(cid, physicsClientId=self.client)
+            self._set_cup_collisions(body, True)
+
+    def _set_cup_collisions(self, body: int, enable: bool) -> None:
+        for link in self.arm.cup_links:
+            pb.setCollisionFilterPair(
+                self.arm.body, body, link, -1, int(enable), physicsClientId=self.client
+            )
 
     def after_substep(self) -> None:
         """Nothing to do: the constraint holds the object through every substep."""

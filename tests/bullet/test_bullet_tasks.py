@@ -131,3 +131,32 @@ def test_renders_headless(bullet_envs):
         assert frame.std() > 5  # a scene, not a blank image
     finally:
         env.close()
+
+
+def test_heaviest_object_does_not_slip_when_swung(bullet_envs):
+    """The constraint holds a 0.6 kg object within a few millimetres under full-speed joint
+    motion (SAPIEN's drive: a fraction of a millimetre; benchmarks/parity.py --sections slip)."""
+    from maniskill_hybrid.geometry import quat_conj, quat_rotate
+    from maniskill_hybrid.objects.catalog import MAX_OBJECT_MASS
+
+    env = bullet_envs("HybridPick-v1")
+    base = env.unwrapped
+    env.reset(seed=0)
+    k = int(base.pool.chosen[0, 0])
+    base.pool._apply_physics(0, k, float(base.pool.friction[0, k]), MAX_OBJECT_MASS)
+
+    def in_tip_frame():
+        tip, obj = base._tip_pose()[0], base.pool.raw_pose_of(base.pool.chosen[:, 0])[0]
+        return quat_rotate(quat_conj(tip[None, 3:]), (obj[:3] - tip[:3])[None])[0].numpy()
+
+    expert = ScriptedExpert(env)
+    for _ in range(100):
+        _, _, _, _, info = env.step(expert.act())
+        if info["is_grasped"]:
+            break
+    start = in_tip_frame()
+    for action in ([0.8, 0, 0, 0, 0, 0], [-0.8, 0, 0, 0, 0.5, 1.0], [0.5, 0, 0, 1.0, -0.5, -1.0]):
+        for _ in range(4):
+            _, _, _, _, info = env.step({"joint_vel": np.asarray(action, np.float32), "suction": 1})
+            assert info["is_grasped"]
+            assert np.linalg.norm(in_tip_frame() - start) < 5e-3
