@@ -111,3 +111,32 @@ def test_demonstrations_fill_their_own_buffer(robot_tasks: None, tmp_path: Path)
     metrics = read_metrics(run / CSV_NAME)
     assert metrics["demos/success_rate"][1] == [1.0]  # the scripted expert solves Reach
     assert 2 <= metrics["demos/transitions"][1][0] <= 100  # two episodes of at most 50 steps
+
+
+def test_train_on_pybullet_and_evaluate_across_simulators(robot_tasks: None, tmp_path: Path):
+    """The PyBullet twin trains unchanged, and `evaluate --env-id` takes its policy to SAPIEN
+    (cross-simulator transfer is reported as such)."""
+    pytest.importorskip("pybullet")
+    run = tmp_path / "bullet_reach"
+    config = tiny_config(
+        run,
+        env_id="pybullet/HybridReach-v1",
+        robot="uf850",
+        object_split="train",
+        total_env_steps=200,
+        learning_starts=100,
+        max_episode_steps=50,
+        algo=AlgorithmConfig(hidden_sizes=(32, 32)),
+    )
+    summary = train(config)
+    assert summary["env_steps"] == 200 and "eval/success_rate" in summary
+    report = run_evaluation(
+        EvaluateConfig(
+            checkpoint=str(run),
+            num_trials=2,
+            env_id="HybridReach-v1",
+            output=str(tmp_path / "sapien.json"),
+        )
+    )
+    assert report["env_id"] == "HybridReach-v1" and report["num_episodes"] == 2
+    assert report["transfer"]["env_id"] == ["pybullet/HybridReach-v1", "HybridReach-v1"]
