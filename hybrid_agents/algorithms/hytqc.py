@@ -45,12 +45,35 @@ def truncated_atoms(atoms: torch.Tensor, kept: int) -> torch.Tensor:
 
 def quantile_huber_loss(atoms: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
     """Atoms [M, B, N] at tau_i = (2 i - 1) / (2 N) against target atoms [B, J]: the mean over
-    all (m, b, i, j) of |tau_i - 1{u < 0}| huber(u), u = y_j - Z_m^(i), huber threshold 1."""
-    u = targets[None, :, None, :] - atoms[..., None]  # [M, B, N, J]
-    huber = torch.where(u.abs() <= 1.0, 0.5 * u**2, u.abs() - 0.5)
-    n = atoms.shape[-1]
-    tau = (torch.arange(n, device=atoms.device, dtype=atoms.dtype) + 0.5) / n
-    return ((tau[:, None] - (u < 0).to(atoms.dtype)).abs() * huber).mean()
+    all (m, b, i, j) of |tau_i - 1{u < 0}| huber(u), u = y_j - Z_m^(i), huber threshold 1.
+
+    The targets carry no gradient (they are computed under no_grad)."""
+    return _QuantileHuber.apply(atoms, targets.detach())
+
+
+class _QuantileHuber(torch.autograd.Function):
+    """The loss and its gradient in one pass over the [M, B, N, J] differences.
+
+    d huber(u) / du = clip(u, -1, 1), so d loss / d Z_m^(i) = -mean-weight x sum_j w clip(u):
+    computed with the loss, it saves autograd's five [M, B, N, J] intermediates (about 3x
+    faster at the default M = 5, N = 25, batch 256; benchmarks/update_throughput.py)."""
+
+    @staticmethod
+    def forward(ctx, atoms: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+        n = atoms.shape[-1]
+        tau = ((torch.arange(n, device=atoms.device, dtype=atoms.dtype) + 0.5) / n)[:, None]
+        u = targets[None, :, None, :] - atoms[..., None]  # [M, B, N, J]
+        clipped = u.clamp(-1.0, 1.0)
+        weighted = torch.where(u < 0, 1.0 - tau, tau) * clipped
+        # huber(u) = clip(u) (u - clip(u) / 2): 0.5 u^2 inside [-1, 1], |u| - 0.5 outside.
+        loss = (weighted * (u - 0.5 * clipped)).mean()
+        ctx.save_for_backward(weighted.sum(-1) / -u.numel())
+        return loss
+
+    @staticmethod
+    def backward(ctx, grad_output: torch.Tensor):
+        (grad_atoms,) = ctx.saved_tensors
+        return grad_output * grad_atoms, None
 
 
 class HyTQC(HybridSAC):

@@ -290,6 +290,21 @@ def test_truncation_and_quantile_huber_loss_against_numpy() -> None:
         assert loss.item() == pytest.approx(weight * 0.5 * 0.25 / 4)
 
 
+def test_quantile_huber_gradient_is_the_formula_s() -> None:
+    """The one-pass gradient equals autograd's through the plain formula (and numerically)."""
+    g = torch.Generator().manual_seed(1)
+    atoms = (2.0 * torch.randn(3, 5, 4, generator=g, dtype=torch.float64)).requires_grad_()
+    targets = 2.0 * torch.randn(5, 7, generator=g, dtype=torch.float64)
+    u = targets[None, :, None, :] - atoms[..., None]
+    tau = (torch.arange(4, dtype=torch.float64) + 0.5) / 4
+    huber = torch.where(u.abs() <= 1.0, 0.5 * u**2, u.abs() - 0.5)
+    plain = ((tau[:, None] - (u < 0).double()).abs() * huber).mean()
+    (expected,) = torch.autograd.grad(plain, atoms)
+    (actual,) = torch.autograd.grad(quantile_huber_loss(atoms, targets), atoms)
+    torch.testing.assert_close(actual, expected)
+    assert torch.autograd.gradcheck(lambda a: quantile_huber_loss(a, targets), (atoms,))
+
+
 @pytest.mark.parametrize("cls", QUANTILE, ids=[c.name for c in QUANTILE])
 def test_quantile_critic_and_actor_losses(cls) -> None:
     algo = make(cls, "K3_per_mode", **SMALL_QUANTILES)
