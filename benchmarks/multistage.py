@@ -19,12 +19,13 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import tyro
 
+from hybrid_agents.algorithms import AlgorithmConfig
 from hybrid_agents.training.config import TrainConfig
 from hybrid_agents.training.logger import CSV_NAME, read_metrics
 from hybrid_agents.training.validation import validate_train_config
@@ -47,6 +48,10 @@ class Args:
     jobs: int = 2
     """Seeds trained in parallel (processes, one torch thread each)."""
     out: Path = Path("runs/bench_multistage")
+    env_kwargs: str = "{}"
+    """Further gym.make kwargs as JSON (the trainer's --env-kwargs), e.g. '{"reward_form": "level"}'."""
+    algo: AlgorithmConfig = field(default_factory=AlgorithmConfig)
+    """The algorithm's hyperparameters (the trainer's --algo.* flags)."""
 
 
 def train_config(args: Args, seed: int) -> TrainConfig:
@@ -56,6 +61,7 @@ def train_config(args: Args, seed: int) -> TrainConfig:
         eval_interval=args.eval_interval, eval_episodes=args.eval_episodes,
         checkpoint_interval=args.eval_interval, progress_bar=False, torch_threads=1,
         demo_episodes=args.demo_episodes, demo_ratio=args.demo_ratio,
+        env_kwargs=args.env_kwargs, algo=args.algo,
     )  # fmt: skip
 
 
