@@ -4,7 +4,7 @@ The joint-velocity command is integrated into a target exactly as
 :class:`~maniskill_hybrid.robots.controller.JointVelocityController` does (normalized action
 times speed limit times the control period, clipped ``TARGET_LIMIT_MARGIN`` inside the
 limits), and the target is tracked by PyBullet's position control with the arm's effort
-limits and speed limits; the commanded speed is fed forward as the target velocity.
+limits and speed limits.
 """
 
 from __future__ import annotations
@@ -17,10 +17,13 @@ from ..robots.controller import TARGET_LIMIT_MARGIN
 from ..robots.ur5e import UR5eSuction, ur5e_urdf_path
 from .client import pb, quiet
 
-POSITION_GAIN = 1.0
-"""PyBullet's position-control gain (unitless): chosen by replaying the SAPIEN expert's Reach
-actions (benchmarks/parity.py --sections replay): joint RMS error 0.0116 / 0.0091 / 0.0076 rad
-at 0.1 / 0.6 / 1.0 on the UF850 (3 episodes; the rest is SAPIEN's PD lag)."""
+POSITION_GAIN = 0.1
+"""PyBullet's position-control gain (unitless), with no feed-forward velocity: chosen so that
+the arm follows its target as SAPIEN's PD drive does, lag included. Replaying the SAPIEN
+expert's Reach actions (benchmarks/parity.py --sections replay, 3 episodes) gave a joint RMS
+error of 0.0013 / 0.0057 / 0.0055 rad on the UF850 / KUKA / Kinova, against 0.0046 / 0.0084 /
+0.0150 at gain 1.0 with the commanded speed fed forward; and a SAPIEN-trained Reach policy
+kept 93% success on PyBullet instead of 63% (30 trials)."""
 VELOCITY_GAIN = 1.0
 MASSLESS = 1e-4
 """kg: URDF links without an inertial (the tip frame) get this mass, not PyBullet's 1 kg."""
@@ -70,7 +73,6 @@ class BulletArm:
         self.target_low = self.limits[:, 0] + TARGET_LIMIT_MARGIN
         self.target_high = self.limits[:, 1] - TARGET_LIMIT_MARGIN
         self.target = np.zeros(self.dof)
-        self._velocity = np.zeros(self.dof)
         for j, vmax in zip(self.joints, self.speed):
             pb.changeDynamics(self.body, j, maxJointVelocity=float(vmax), physicsClientId=client)
 
@@ -82,7 +84,6 @@ class BulletArm:
         for j, q in zip(self.joints, qpos):
             pb.resetJointState(self.body, j, float(q), 0.0, physicsClientId=self.client)
         self.target = np.asarray(qpos, np.float64).copy()
-        self._velocity[:] = 0
         self._drive()
 
     def command(self, action: np.ndarray) -> None:
@@ -91,7 +92,6 @@ class BulletArm:
         self.target = np.clip(
             self.target + action * self.step_bound, self.target_low, self.target_high
         )
-        self._velocity = action * self.speed
         self._drive()
 
     def _drive(self) -> None:
@@ -100,7 +100,7 @@ class BulletArm:
             self.joints,
             pb.POSITION_CONTROL,
             targetPositions=self.target.tolist(),
-            targetVelocities=self._velocity.tolist(),
+            targetVelocities=[0.0] * self.dof,
             forces=self.effort.tolist(),
             positionGains=[POSITION_GAIN] * self.dof,
             velocityGains=[VELOCITY_GAIN] * self.dof,
