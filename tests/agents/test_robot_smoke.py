@@ -140,3 +140,10 @@ def test_train_on_pybullet_and_evaluate_across_simulators(robot_tasks: None, tmp
     )
     assert report["env_id"] == "HybridReach-v1" and report["num_episodes"] == 2
     assert report["transfer"]["env_id"] == ["pybullet/HybridReach-v1", "HybridReach-v1"]
+    # Headless videos of PyBullet episodes (TinyRenderer), as on SAPIEN.
+    report = run_evaluation(
+        EvaluateConfig(
+            checkpoint=str(run), num_trials=1, video=True, output=str(tmp_path / "bullet.json")
+        )
+    )
+    assert list(Path(report["video_dir"]).glob("*.mp4"))

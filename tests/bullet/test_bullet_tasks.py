@@ -160,3 +160,17 @@ def test_heaviest_object_does_not_slip_when_swung(bullet_envs):
             _, _, _, _, info = env.step({"joint_vel": np.asarray(action, np.float32), "suction": 1})
             assert info["is_grasped"]
             assert np.linalg.norm(in_tip_frame() - start) < 5e-3
+
+
+def test_flat_box_actions(bullet_envs):
+    """action_space_format="box" advertises Box(-1, 1, (dof + 1,)); both forms step alike."""
+    env = bullet_envs("HybridPick-v1", action_space_format="box")
+    assert env.action_space.shape == (env.unwrapped.agent.dof + 1,)
+    env.reset(seed=4)
+    flat = np.full(env.action_space.shape, 0.3, np.float32)
+    flat[-1] = 1.0  # suction on (a flat value > 0.5; the observation keeps the raw value)
+    obs_box = env.step(flat)[0]
+    dict_env = bullet_envs("HybridPick-v1")
+    dict_env.reset(seed=4)
+    action = {"joint_vel": flat[:-1], "suction": 1}
+    np.testing.assert_allclose(dict_env.step(action)[0], obs_box, atol=1e-6)
