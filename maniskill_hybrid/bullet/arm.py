@@ -37,6 +37,9 @@ def arm_urdf(arm: type[SuctionArm]) -> str:
 class BulletArm:
     """Loads one arm, integrates its velocity commands, reads its tip and joints."""
 
+    tip = None
+    """No SAPIEN link: ``SuctionCup`` reads it only for its kinematic hold, unused here."""
+
     def __init__(self, client: int, arm: type[SuctionArm], base_pose, control_freq: float):
         self.client, self.spec = client, arm
         flags = pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT

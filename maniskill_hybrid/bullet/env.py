@@ -104,7 +104,6 @@ class BulletTaskEnv(TaskCore, gym.Env):
         )
         self._build_world()
         self.agent = BulletArm(self.client, self.arm_class, self.task_cfg.base_pose, CONTROL_FREQ)
-        self.agent.tip = None
         self.pool = BulletPool(
             self,
             self.object_specs,
@@ -203,7 +202,6 @@ class BulletTaskEnv(TaskCore, gym.Env):
             # ManiSkill's episode RNG for one env is RandomState(seed): the same draws follow.
             self._rng = np.random.RandomState(int(seed))
         env_idx = torch.zeros(1, dtype=torch.long)
-        self.suction.reset(env_idx)  # before the old bodies go: its constraint refers to them
         self._draw_episode(env_idx, [self._rng])
         self.elapsed_steps[:] = 0
         info = self.evaluate()

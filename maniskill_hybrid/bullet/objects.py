@@ -61,7 +61,6 @@ class BulletPool(ObjectPool):
     def __init__(self, env, specs, pool_size, num_active, floor_z, client: int):
         super().__init__(env, specs, pool_size, num_active, floor_z)
         self.client = client
-        self._park_kinematic = False
         self._shapes: dict[int, tuple[int, int]] = {}
         self.bodies: dict[int, int] = {}
         """Pool slot -> PyBullet body id, for the objects on the table this episode."""

@@ -250,6 +250,9 @@ class TaskCore:
         with torch.device(self.device):
             b = len(env_idx)
             idx = env_idx.cpu().numpy()
+            # Let go of anything held before the objects move (a PyBullet constraint refers to
+            # a body that the new deal removes).
+            self.suction.reset(env_idx)
             # The scene is drawn before the arm's joint noise, so that one seed gives the same
             # objects and goal on every arm (6 and 7 DoF draw different amounts of noise).
             chosen = self.pool.deal(env_idx, rng)
@@ -271,7 +274,6 @@ class TaskCore:
             )
             qpos = torch.as_tensor(home + noise, dtype=torch.float32)
             self._reset_arm(env_idx, qpos)
-            self.suction.reset(env_idx)
 
             self.goal_pos[env_idx] = torch.as_tensor(goals)
             self._show_goal(env_idx)

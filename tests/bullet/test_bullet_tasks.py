@@ -122,7 +122,7 @@ def test_bad_arguments_are_refused_as_on_sapien(kwargs, message):
         gym.make(BULLET["HybridPick-v1"], **kwargs)
 
 
-def test_renders_headless(bullet_envs):
+def test_renders_headless():
     env = gym.make(BULLET["HybridPut-v1"], render_mode="rgb_array")
     try:
         env.reset(seed=0)
