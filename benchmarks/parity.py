@@ -232,48 +232,36 @@ def transfer_section(args: Args) -> list[dict]:
     return rows
 
 
+TABLES = {
+    "expert": ("Scripted expert success", ("task", "arm", "SAPIEN", "PyBullet", "ratio"),
+               lambda r: (r["task"], r["robot"], f"{r['sapien']:.0%}", f"{r['pybullet']:.0%}",
+                          f"{r['ratio']:.2f}")),
+    "replay": ("Open-loop replay of Reach",
+               ("arm", "steps", "joint RMS (rad)", "tip error mean / max (mm)"),
+               lambda r: (r["robot"], r["steps"], f"{r['joint_rms_rad']:.4f}",
+                          f"{r['tip_error_mean_m'] * 1000:.1f} / {r['tip_error_max_m'] * 1000:.1f}")),
+    "slip": ("Slip of a 0.6 kg object swung at full speed (UF850)",
+             ("seed", "SAPIEN (mm)", "PyBullet (mm)"),
+             lambda r: (r["seed"], f"{r['sapien'] * 1000:.2f}", f"{r['pybullet'] * 1000:.2f}")),
+    "throughput": ("Env steps/s (UF850, random actions, resets included)",
+                   ("task", "SAPIEN", "PyBullet"),
+                   lambda r: (r["task"], f"{r['sapien']:.0f}", f"{r['pybullet']:.0f}")),
+    "transfer": ("Cross-simulator evaluation",
+                 ("policy", "trained on", "same", "twin", "drop (points)"),
+                 lambda r: (r["policy"], r["trained_on"], f"{r['same']:.0%}", f"{r['twin']:.0%}",
+                            f"{r['drop_points']:.0f}")),
+}  # fmt: skip
+"""Per section: its title, its columns, and one row's cells."""
+
+
 def markdown(results: dict) -> str:
     lines = ["# SAPIEN vs PyBullet", ""]
-    if "expert" in results:
-        lines += ["## Scripted expert success", "", "| task | arm | SAPIEN | PyBullet | ratio |"]
-        lines += ["|---|---|---|---|---|"]
-        for r in results["expert"]:
-            lines.append(
-                f"| {r['task']} | {r['robot']} | {r['sapien']:.0%} | {r['pybullet']:.0%} | "
-                f"{r['ratio']:.2f} |"
-            )
-        lines.append("")
-    if "replay" in results:
-        lines += ["## Open-loop replay of Reach", "", "| arm | steps | joint RMS (rad) |"]
-        lines[-1] += " tip error mean / max (mm) |"
-        lines += ["|---|---|---|---|"]
-        for r in results["replay"]:
-            lines.append(
-                f"| {r['robot']} | {r['steps']} | {r['joint_rms_rad']:.4f} | "
-                f"{r['tip_error_mean_m'] * 1000:.1f} / {r['tip_error_max_m'] * 1000:.1f} |"
-            )
-        lines.append("")
-    if "slip" in results:
-        lines += ["## Slip of a 0.6 kg object swung at full speed (UF850)", ""]
-        lines += ["| seed | SAPIEN (mm) | PyBullet (mm) |", "|---|---|---|"]
-        for r in results["slip"]:
-            lines.append(f"| {r['seed']} | {r['sapien'] * 1000:.2f} | {r['pybullet'] * 1000:.2f} |")
-        lines.append("")
-    if "throughput" in results:
-        lines += ["## Env steps/s (UF850, random actions, resets included)", ""]
-        lines += ["| task | SAPIEN | PyBullet |", "|---|---|---|"]
-        for r in results["throughput"]:
-            lines.append(f"| {r['task']} | {r['sapien']:.0f} | {r['pybullet']:.0f} |")
-        lines.append("")
-    if "transfer" in results:
-        lines += ["## Cross-simulator evaluation", "", "| policy | trained on | same | twin |"]
-        lines[-1] += " drop (points) |"
-        lines += ["|---|---|---|---|---|"]
-        for r in results["transfer"]:
-            lines.append(
-                f"| {r['policy']} | {r['trained_on']} | {r['same']:.0%} | {r['twin']:.0%} | "
-                f"{r['drop_points']:.0f} |"
-            )
+    for section, (title, columns, cells) in TABLES.items():
+        if section not in results:
+            continue
+        lines += [f"## {title}", "", "| " + " | ".join(columns) + " |"]
+        lines.append("|" + "---|" * len(columns))
+        lines += ["| " + " | ".join(str(c) for c in cells(r)) + " |" for r in results[section]]
         lines.append("")
     return "\n".join(lines)
 
