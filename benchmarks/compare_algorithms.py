@@ -11,7 +11,17 @@ finished ones. A finished run's last checkpoint is evaluated over ``--final-epis
 deterministic episodes. Written into ``--out``: ``curves.png`` (evaluation success, return and
 the mode-exploration statistic, discrete entropy or epsilon, over env steps, mean over seeds),
 ``final_returns.png`` (the paper's boxplot of final episode returns, pooled over seeds and
-evaluation episodes), ``final.csv`` and ``summary.json``; the table is printed as markdown.
+evaluation episodes), the paper's two comparison figures where their algorithms ran
+(``paper_baselines.png``: HyTD3 beside HySAC, HyPPO and HyDDPG; ``paper_bias.png``: the
+estimation bias of Hybrid TD3 and its bias-mitigation variants), ``final.csv`` and
+``summary.json``; the tables are printed as markdown. Each finished run's final numbers are
+written to ``result.json`` in its folder as soon as it finishes, so a cut sweep keeps them and
+``--report-only`` rebuilds the tables and figures from whatever finished.
+
+The bias table sets the final estimation bias of Hybrid TD3 and its variants (mean over seeds
+of the evaluation's Q minus the discounted return) beside the bias coefficient that
+``hybrid_agents.analysis.theory`` predicts for the same settings (DARC's weight on the min,
+the quantile critics, atoms and drops of the run), and names the pairs whose order differs.
 """
 
 from __future__ import annotations
@@ -35,6 +45,18 @@ from hybrid_agents.training.validation import validate_train_config
 
 EXPLORATION_METRICS = ("losses/discrete_entropy", "losses/epsilon")
 """What each algorithm logs about its exploration over modes (the first one found is drawn)."""
+RESULT_NAME = "result.json"
+"""A finished run's final numbers, in its run folder."""
+PAPER_BASELINES = ("td3_greedy", "hysac", "hyppo", "ddpg")
+"""The paper's baseline figure: HyTD3 beside HySAC, HyPPO and HyDDPG."""
+BIAS_VARIANTS = {
+    "hybrid_td3": "Hybrid TD3",
+    "hydatd3": "HyDATD3",
+    "hydarc": "HyDARC",
+    "hytqc": "HyTQC",
+    "hyacc": "HyACC",
+}
+"""The paper's estimation-bias figure: algorithm -> its name in ``hybrid_agents.analysis.theory``."""
 
 
 @dataclass
@@ -54,6 +76,8 @@ class Args:
     jobs: int = 2
     """Runs trained in parallel (processes, one torch thread each)."""
     out: Path = Path("runs/compare_algorithms")
+    report_only: bool = False
+    """Train nothing: build the tables and figures from the runs that have a result.json."""
     algo: AlgorithmConfig = field(default_factory=AlgorithmConfig)
     """Shared hyperparameters (each algorithm reads the ones it uses)."""
 
@@ -78,6 +102,10 @@ def run_one(args: Args, algorithm: str, seed: int) -> dict:
 
     torch.set_num_threads(1)
     config = train_config(args, algorithm, seed)
+    cached = read_result(args, algorithm, seed)
+    if cached is not None:
+        print(f"{algorithm} seed {seed}: finished before ({RESULT_NAME})")
+        return cached
     started = time.time()
     summary = train(config)
     wall = time.time() - started
@@ -96,14 +124,41 @@ def run_one(args: Args, algorithm: str, seed: int) -> dict:
         "mean_return": report["mean_return"],
         "returns": [e["return"] for e in report["episodes"]],
         "estimation_bias": report["bias"].get("estimation_bias"),
+        "final_episodes": args.final_episodes,
+        "env_steps_per_s": _training_speed(Path(config.run_dir), args.learning_starts),
     }
+    atomic_write_text(Path(config.run_dir) / RESULT_NAME, json.dumps(result) + "\n")
     success = "-" if result["success_rate"] is None else f"{result['success_rate']:.0%}"
     print(f"{algorithm} seed {seed}: success {success}, return {result['mean_return']:.2f}")
     return result
 
 
-def _mean_curve(args: Args, algorithm: str, metric: str) -> tuple[np.ndarray, np.ndarray] | None:
-    """Mean over seeds of a metric at the steps all seeds logged."""
+def read_result(args: Args, algorithm: str, seed: int) -> dict | None:
+    """The run's result.json if it finished these settings (env steps, final episodes)."""
+    path = args.out / algorithm / f"seed{seed}" / RESULT_NAME
+    if not path.exists():
+        return None
+    result = json.loads(path.read_text())
+    if (result["env_steps"], result.get("final_episodes")) != (
+        args.total_env_steps,
+        args.final_episodes,
+    ):
+        return None
+    return result
+
+
+def _training_speed(run_dir: Path, learning_starts: int) -> float | None:
+    """Mean logged env steps/s after the warm-up (a resumed run's pieces included)."""
+    series = read_metrics(run_dir / CSV_NAME).get("time/env_steps_per_s")
+    if series is None:
+        return None
+    steps, values = series
+    learning = [v for st, v in zip(steps, values, strict=True) if st > learning_starts] or values
+    return float(np.mean(learning))
+
+
+def _curves(args: Args, algorithm: str, metric: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """[steps] and [seeds, steps] of a metric at the steps every seed that logged it logged."""
     curves = []
     for seed in args.seeds:
         path = args.out / algorithm / f"seed{seed}" / CSV_NAME
@@ -112,7 +167,48 @@ def _mean_curve(args: Args, algorithm: str, metric: str) -> tuple[np.ndarray, np
     if not curves:
         return None
     steps = sorted(set.intersection(*(set(c) for c in curves)))
-    return np.array(steps), np.array([np.mean([c[s] for c in curves]) for s in steps])
+    return np.array(steps), np.array([[c[s] for s in steps] for c in curves])
+
+
+def _draw(ax, args: Args, algorithm: str, metric: str, label: str | None = None) -> bool:
+    """Mean over seeds, with the seeds' range shaded; False when nothing was logged."""
+    found = _curves(args, algorithm, metric)
+    if found is None:
+        return False
+    steps, values = found
+    if np.isnan(values).all():  # e.g. a bias that no evaluation could measure
+        return False
+    (line,) = ax.plot(steps, np.nanmean(values, axis=0), label=label or algorithm)
+    if len(values) > 1:
+        low, high = np.nanmin(values, axis=0), np.nanmax(values, axis=0)
+        ax.fill_between(steps, low, high, color=line.get_color(), alpha=0.15)
+    return True
+
+
+def _figure(args: Args, algorithms, panels, path: Path, title: str) -> None:
+    """One row of panels (metric, title), a line per algorithm."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.3 * len(panels), 4.5), squeeze=False)
+    for ax, (metric, name) in zip(axes[0], panels, strict=True):
+        for algorithm in algorithms:
+            if metric == "exploration":
+                for m in EXPLORATION_METRICS:
+                    if _draw(ax, args, algorithm, m, f"{algorithm} ({m.split('/')[-1]})"):
+                        break
+            else:
+                _draw(ax, args, algorithm, metric)
+        ax.set(xlabel="env steps", title=f"{name}, mean of {len(args.seeds)} seeds")
+        if metric == "eval/success_rate":
+            ax.set_ylim(-0.02, 1.02)
+        if metric == "eval/estimation_bias":
+            ax.axhline(0, color="grey", lw=0.8)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7, loc="best")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
 def plot(args: Args, results: list[dict]) -> None:
@@ -121,34 +217,28 @@ def plot(args: Args, results: list[dict]) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
-    for algorithm in args.algorithms:
-        for ax, metric in zip(axes[:2], ("eval/success_rate", "eval/return"), strict=True):
-            curve = _mean_curve(args, algorithm, metric)
-            if curve is not None:
-                ax.plot(*curve, label=algorithm)
-        for metric in EXPLORATION_METRICS:
-            curve = _mean_curve(args, algorithm, metric)
-            if curve is not None:
-                axes[2].plot(*curve, label=f"{algorithm} ({metric.split('/')[-1]})")
-                break
-    titles = ("evaluation success", "evaluation return", "mode exploration")
-    for ax, title in zip(axes, titles, strict=True):
-        ax.set(xlabel="env steps", title=f"{title}, mean of {len(args.seeds)} seeds")
-    axes[0].set_ylim(-0.02, 1.02)
-    axes[2].legend(fontsize=7, loc="best")
-    axes[0].legend(fontsize=7, loc="best")
-    fig.suptitle(f"{args.env_id}: {args.total_env_steps} env steps")
-    fig.tight_layout()
-    fig.savefig(args.out / "curves.png", dpi=100)
-    plt.close(fig)
+    title = f"{args.env_id}: {args.total_env_steps} env steps"
+    panels = [
+        ("eval/success_rate", "evaluation success"),
+        ("eval/return", "evaluation return"),
+        ("eval/estimation_bias", "estimation bias (Q - return)"),
+        ("exploration", "mode exploration"),
+    ]
+    _figure(args, args.algorithms, panels, args.out / "curves.png", title)
+    baselines = [a for a in PAPER_BASELINES if a in args.algorithms]
+    if baselines:
+        _figure(args, baselines, panels[:2], args.out / "paper_baselines.png",
+                f"{title}: HyTD3 and the hybrid baselines")  # fmt: skip
+    variants = [a for a in BIAS_VARIANTS if a in args.algorithms]
+    if variants:
+        _figure(args, variants, [panels[2], panels[1]], args.out / "paper_bias.png",
+                f"{title}: Hybrid TD3 and its bias-mitigation variants")  # fmt: skip
 
     fig, ax = plt.subplots(figsize=(max(6, 0.8 * len(args.algorithms)), 4.5))
-    pooled = [
-        [x for r in results if r["algorithm"] == a for x in r["returns"]] for a in args.algorithms
-    ]
+    names = [a for a in args.algorithms if any(r["algorithm"] == a for r in results)]
+    pooled = [[x for r in results if r["algorithm"] == a for x in r["returns"]] for a in names]
     ax.boxplot(pooled, showfliers=True)
-    ax.set_xticks(range(1, len(args.algorithms) + 1), args.algorithms, rotation=30)
+    ax.set_xticks(range(1, len(names) + 1), names, rotation=30)
     ax.set(ylabel="final episode return",
            title=f"{args.env_id}: {args.final_episodes} episodes x {len(args.seeds)} seeds")  # fmt: skip
     fig.tight_layout()
@@ -156,20 +246,102 @@ def plot(args: Args, results: list[dict]) -> None:
     plt.close(fig)
 
 
+def _mean(values: list) -> float | None:
+    values = [v for v in values if v is not None and np.isfinite(v)]
+    return float(np.mean(values)) if values else None
+
+
 def table(args: Args, results: list[dict]) -> list[dict]:
     rows = []
     for algorithm in args.algorithms:
         runs = [r for r in results if r["algorithm"] == algorithm]
+        if not runs:
+            continue
         rates = [r["success_rate"] for r in runs if r["success_rate"] is not None]
         rows.append({
             "algorithm": algorithm,
             "seeds": len(runs),
-            "success_mean": float(np.mean(rates)) if rates else None,
+            "success_mean": _mean(rates),
             "success_per_seed": " / ".join(f"{x:.2f}" for x in rates),
-            "return_mean": float(np.mean([r["mean_return"] for r in runs])),
-            "env_steps_per_s": float(np.mean([r["env_steps"] / r["train_wall_s"] for r in runs])),
+            "return_mean": _mean([r["mean_return"] for r in runs]),
+            "estimation_bias_mean": _mean([r["estimation_bias"] for r in runs]),
+            "env_steps_per_s": _mean([r.get("env_steps_per_s") for r in runs]),
         })  # fmt: skip
     return rows
+
+
+def theory_bias(algo: AlgorithmConfig) -> dict[str, float]:
+    """The model's exact bias coefficient (sigma = 1, mu = 0, binary mode at p_d = 1/2) of
+    each variant, at this run's settings."""
+    from hybrid_agents.analysis.theory import BiasParams, exact_bias
+
+    params = BiasParams(
+        darc_lambda=algo.darc_nu,
+        n_critics=algo.num_quantile_critics,
+        n_atoms=algo.num_quantiles,
+        k=algo.num_quantiles - algo.dropped_atoms_per_critic,
+        beta=round(algo.acc_beta),
+    )
+    exact = exact_bias(params)
+    return {algorithm: exact[name] for algorithm, name in BIAS_VARIANTS.items()}
+
+
+def bias_ordering(rows: list[dict], theory: dict[str, float]) -> dict:
+    """Measured and predicted order of the variants (most negative first), and the pairs
+    whose order differs."""
+    measured = {
+        r["algorithm"]: r["estimation_bias_mean"]
+        for r in rows
+        if r["algorithm"] in theory and r["estimation_bias_mean"] is not None
+    }
+    names = sorted(measured, key=measured.get)
+    predicted = sorted(measured, key=theory.get)
+    disagree = [
+        (a, b)
+        for i, a in enumerate(predicted)
+        for b in predicted[i + 1 :]
+        if measured[a] > measured[b]
+    ]
+    return {"measured": names, "predicted": predicted, "disagree": disagree,
+            "measured_bias": measured, "theory_bias": {a: theory[a] for a in measured}}  # fmt: skip
+
+
+def _fmt(value: float | None, spec: str) -> str:
+    return "-" if value is None else format(value, spec)
+
+
+def report(args: Args, results: list[dict]) -> None:
+    plot(args, results)
+    rows = table(args, results)
+    with open(args.out / "final.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    print(
+        f"\n{args.env_id}, {args.total_env_steps} env steps, {args.final_episodes} final episodes"
+    )
+    print(
+        "| algorithm | seeds | success (mean) | per seed | return (mean) | estimation bias | env steps/s |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['algorithm']} | {r['seeds']} | {_fmt(r['success_mean'], '.2f')} | "
+              f"{r['success_per_seed']} | {_fmt(r['return_mean'], '.2f')} | "
+              f"{_fmt(r['estimation_bias_mean'], '+.3f')} | {_fmt(r['env_steps_per_s'], '.0f')} |")  # fmt: skip
+    summary = {"args": {k: str(v) for k, v in vars(args).items()}, "runs": results, "table": rows}
+    ordering = bias_ordering(rows, theory_bias(args.algo))
+    if len(ordering["measured"]) >= 2:
+        print("\n| variant | measured bias | theory (sigma = 1) |\n|---|---|---|")
+        for a in ordering["predicted"]:
+            print(
+                f"| {a} | {ordering['measured_bias'][a]:+.3f} | {ordering['theory_bias'][a]:+.4f} |"
+            )
+        print(f"measured order:  {' < '.join(ordering['measured'])}")
+        print(f"predicted order: {' < '.join(ordering['predicted'])}")
+        pairs = ", ".join(f"{a} < {b}" for a, b in ordering["disagree"]) or "none"
+        print(f"predicted pairs the measurement reverses: {pairs}")
+        summary["bias_ordering"] = ordering
+    atomic_write_text(args.out / "summary.json", json.dumps(summary, indent=2) + "\n")
 
 
 def main() -> None:
@@ -180,26 +352,15 @@ def main() -> None:
     jobs = [(a, s) for s in args.seeds for a in args.algorithms]
     for algorithm, seed in jobs:  # bad numbers fail here, before any process starts
         validate_train_config(train_config(args, algorithm, seed))
-    args.out.mkdir(parents=True, exist_ok=True)
-    with mp.get_context("spawn").Pool(args.jobs) as pool:
-        results = pool.starmap(run_one, [(args, a, s) for a, s in jobs], chunksize=1)
-    plot(args, results)
-    rows = table(args, results)
-    with open(args.out / "final.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-    print(
-        f"\n{args.env_id}, {args.total_env_steps} env steps, {args.final_episodes} final episodes"
-    )
-    print("| algorithm | success (mean) | per seed | return (mean) | env steps/s |")
-    print("|---|---|---|---|---|")
-    for r in rows:
-        success = "-" if r["success_mean"] is None else f"{r['success_mean']:.2f}"
-        print(f"| {r['algorithm']} | {success} | {r['success_per_seed']} | "
-              f"{r['return_mean']:.2f} | {r['env_steps_per_s']:.0f} |")  # fmt: skip
-    summary = {"args": {k: str(v) for k, v in vars(args).items()}, "runs": results, "table": rows}
-    atomic_write_text(args.out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    if args.report_only:
+        results = [r for a, s in jobs if (r := read_result(args, a, s)) is not None]
+        if not results:
+            raise SystemExit(f"no finished run ({RESULT_NAME}) under {args.out}")
+    else:
+        args.out.mkdir(parents=True, exist_ok=True)
+        with mp.get_context("spawn").Pool(args.jobs) as pool:
+            results = pool.starmap(run_one, [(args, a, s) for a, s in jobs], chunksize=1)
+    report(args, results)
 
 
 if __name__ == "__main__":
