@@ -77,7 +77,8 @@ class Args:
     """Runs trained in parallel (processes, one torch thread each)."""
     out: Path = Path("runs/compare_algorithms")
     report_only: bool = False
-    """Train nothing: build the tables and figures from the runs that have a result.json."""
+    """Train nothing: build the tables and figures from the finished runs (a finished run
+    without a result.json gets its final evaluation first); unfinished runs are left out."""
     algo: AlgorithmConfig = field(default_factory=AlgorithmConfig)
     """Shared hyperparameters (each algorithm reads the ones it uses)."""
 
@@ -106,9 +107,13 @@ def run_one(args: Args, algorithm: str, seed: int) -> dict:
     if cached is not None:
         print(f"{algorithm} seed {seed}: finished before ({RESULT_NAME})")
         return cached
-    started = time.time()
-    summary = train(config)
-    wall = time.time() - started
+    wall = (
+        None  # a run trained before this call (e.g. by an earlier, cut sweep) has no wall time here
+    )
+    if trained_steps(args, algorithm, seed) < args.total_env_steps:
+        started = time.time()
+        train(config)
+        wall = time.time() - started
     report = run_evaluation(
         EvaluateConfig(
             checkpoint=str(Path(config.run_dir) / "checkpoints" / "last.pt"),
@@ -118,7 +123,7 @@ def run_one(args: Args, algorithm: str, seed: int) -> dict:
     result = {
         "algorithm": algorithm,
         "seed": seed,
-        "env_steps": summary["env_steps"],
+        "env_steps": trained_steps(args, algorithm, seed),
         "train_wall_s": wall,
         "success_rate": report["success_rate"],
         "mean_return": report["mean_return"],
@@ -145,6 +150,14 @@ def read_result(args: Args, algorithm: str, seed: int) -> dict | None:
     ):
         return None
     return result
+
+
+def trained_steps(args: Args, algorithm: str, seed: int) -> int:
+    """Env steps in the run's last checkpoint (0 if it has none)."""
+    from hybrid_agents.training.checkpoint import load_checkpoint
+
+    path = args.out / algorithm / f"seed{seed}" / "checkpoints" / "last.pt"
+    return load_checkpoint(path)["counters"]["env_steps"] if path.exists() else 0
 
 
 def _training_speed(run_dir: Path, learning_starts: int) -> float | None:
@@ -353,7 +366,19 @@ def main() -> None:
     for algorithm, seed in jobs:  # bad numbers fail here, before any process starts
         validate_train_config(train_config(args, algorithm, seed))
     if args.report_only:
-        results = [r for a, s in jobs if (r := read_result(args, a, s)) is not None]
+        results = [
+            read_result(args, a, s) or run_one(args, a, s)
+            for a, s in jobs
+            if read_result(args, a, s) is not None
+            or trained_steps(args, a, s) >= args.total_env_steps
+        ]
+        left_out = [
+            f"{a} seed {s}"
+            for a, s in jobs
+            if (a, s) not in {(r["algorithm"], r["seed"]) for r in results}
+        ]
+        if left_out:
+            print(f"unfinished, left out: {', '.join(left_out)}")
         if not results:
             raise SystemExit(f"no finished run ({RESULT_NAME}) under {args.out}")
     else:
