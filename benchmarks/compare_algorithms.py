@@ -173,8 +173,10 @@ def _training_speed(run_dir: Path, learning_starts: int) -> float | None:
 def _curves(args: Args, algorithm: str, metric: str) -> tuple[np.ndarray, np.ndarray] | None:
     """[steps] and [seeds, steps] of a metric at the steps every seed that logged it logged."""
     curves = []
-    for seed in args.seeds:
-        path = args.out / algorithm / f"seed{seed}" / CSV_NAME
+    runs = [args.out / algorithm / f"seed{seed}" for seed in args.seeds]
+    finished = [run for run in runs if (run / RESULT_NAME).exists()]
+    for run in finished or runs:  # an unfinished seed would cut the curve at its last step
+        path = run / CSV_NAME
         if path.exists() and metric in (series := read_metrics(path)):
             curves.append(dict(zip(*series[metric], strict=True)))
     if not curves:
