@@ -107,9 +107,8 @@ def run_one(args: Args, algorithm: str, seed: int) -> dict:
     if cached is not None:
         print(f"{algorithm} seed {seed}: finished before ({RESULT_NAME})")
         return cached
-    wall = (
-        None  # a run trained before this call (e.g. by an earlier, cut sweep) has no wall time here
-    )
+    # A run trained before this call (by an earlier, cut sweep) has no wall time here.
+    wall = None
     if trained_steps(args, algorithm, seed) < args.total_env_steps:
         started = time.time()
         train(config)
@@ -368,17 +367,10 @@ def main() -> None:
     for algorithm, seed in jobs:  # bad numbers fail here, before any process starts
         validate_train_config(train_config(args, algorithm, seed))
     if args.report_only:
-        results = [
-            read_result(args, a, s) or run_one(args, a, s)
-            for a, s in jobs
-            if read_result(args, a, s) is not None
-            or trained_steps(args, a, s) >= args.total_env_steps
-        ]
-        left_out = [
-            f"{a} seed {s}"
-            for a, s in jobs
-            if (a, s) not in {(r["algorithm"], r["seed"]) for r in results}
-        ]
+        # run_one returns a run's result.json, or evaluates a finished run that lacks one.
+        finished = [(a, s) for a, s in jobs if trained_steps(args, a, s) >= args.total_env_steps]
+        results = [run_one(args, a, s) for a, s in finished]
+        left_out = [f"{a} seed {s}" for a, s in jobs if (a, s) not in finished]
         if left_out:
             print(f"unfinished, left out: {', '.join(left_out)}")
         if not results:
