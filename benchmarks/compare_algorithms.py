@@ -190,8 +190,10 @@ def _draw(ax, args: Args, algorithm: str, metric: str, label: str | None = None)
     if found is None:
         return False
     steps, values = found
-    if np.isnan(values).all():  # e.g. a bias that no evaluation could measure
+    measured = ~np.isnan(values).all(axis=0)  # e.g. a bias that an evaluation could not measure
+    if not measured.any():
         return False
+    steps, values = steps[measured], values[:, measured]
     (line,) = ax.plot(steps, np.nanmean(values, axis=0), label=label or algorithm)
     if len(values) > 1:
         low, high = np.nanmin(values, axis=0), np.nanmax(values, axis=0)
