@@ -184,7 +184,7 @@ def _curves(args: Args, algorithm: str, metric: str) -> tuple[np.ndarray, np.nda
     return np.array(steps), np.array([[c[s] for s in steps] for c in curves])
 
 
-def _draw(ax, args: Args, algorithm: str, metric: str, label: str | None = None) -> bool:
+def _draw(ax, args: Args, algorithm: str, metric: str, color, label: str | None = None) -> bool:
     """Mean over seeds, with the seeds' range shaded; False when nothing was logged."""
     found = _curves(args, algorithm, metric)
     if found is None:
@@ -194,10 +194,10 @@ def _draw(ax, args: Args, algorithm: str, metric: str, label: str | None = None)
     if not measured.any():
         return False
     steps, values = steps[measured], values[:, measured]
-    (line,) = ax.plot(steps, np.nanmean(values, axis=0), label=label or algorithm)
+    ax.plot(steps, np.nanmean(values, axis=0), color=color, label=label or algorithm)
     if len(values) > 1:
         low, high = np.nanmin(values, axis=0), np.nanmax(values, axis=0)
-        ax.fill_between(steps, low, high, color=line.get_color(), alpha=0.15)
+        ax.fill_between(steps, low, high, color=color, alpha=0.15)
     return True
 
 
@@ -205,15 +205,19 @@ def _figure(args: Args, algorithms, panels, path: Path, title: str) -> None:
     """One row of panels (metric, title), a line per algorithm."""
     import matplotlib.pyplot as plt
 
+    # one colour per algorithm in every panel, whichever of them a panel can draw
+    palette = plt.get_cmap("tab10" if len(args.algorithms) <= 10 else "tab20")
+    colors = {a: palette(i % palette.N) for i, a in enumerate(args.algorithms)}
     fig, axes = plt.subplots(1, len(panels), figsize=(5.3 * len(panels), 4.5), squeeze=False)
     for ax, (metric, name) in zip(axes[0], panels, strict=True):
         for algorithm in algorithms:
+            color = colors[algorithm]
             if metric == "exploration":
                 for m in EXPLORATION_METRICS:
-                    if _draw(ax, args, algorithm, m, f"{algorithm} ({m.split('/')[-1]})"):
+                    if _draw(ax, args, algorithm, m, color, f"{algorithm} ({m.split('/')[-1]})"):
                         break
             else:
-                _draw(ax, args, algorithm, metric)
+                _draw(ax, args, algorithm, metric, color)
         ax.set(xlabel="env steps", title=f"{name}, mean of {len(args.seeds)} seeds")
         if metric == "eval/success_rate":
             ax.set_ylim(-0.02, 1.02)
