@@ -11,6 +11,7 @@ are float32 numpy vectors, infos hold numpy scalars.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -62,6 +63,7 @@ class BulletTaskEnv(TaskCore, gym.Env):
         time_limit: int | None = None,
         failure_keeps_shaping: bool = False,
         reward_form: str = "progress",
+        terminate_on: Sequence[str] | None = None,
         obs_mode: str = "state",
         reward_mode: str = "dense",
         render_mode: str | None = None,
@@ -86,6 +88,7 @@ class BulletTaskEnv(TaskCore, gym.Env):
             time_limit=time_limit,
             failure_keeps_shaping=failure_keeps_shaping,
             reward_form=reward_form,
+            terminate_on=terminate_on,
         )
         self.reward_mode, self.render_mode = reward_mode, render_mode
         self.arm_class = robot_class(uid)

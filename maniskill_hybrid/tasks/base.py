@@ -9,6 +9,7 @@ the ManiSkill env made of those rules and this class. Saving and restoring state
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import ClassVar
 
 import gymnasium as gym
@@ -59,6 +60,7 @@ class HybridTaskEnv(TaskCore, TaskStateMixin, BaseEnv):
         time_limit: int | None = None,
         failure_keeps_shaping: bool = False,
         reward_form: str = "progress",
+        terminate_on: Sequence[str] | None = None,
         **kwargs,
     ):
         check_maniskill_kwargs(kwargs)
@@ -75,6 +77,7 @@ class HybridTaskEnv(TaskCore, TaskStateMixin, BaseEnv):
             time_limit=time_limit,
             failure_keeps_shaping=failure_keeps_shaping,
             reward_form=reward_form,
+            terminate_on=terminate_on,
         )
         self.arm_class = robot_class(uid)
         super().__init__(*args, robot_uids=uid, **kwargs)

@@ -11,6 +11,7 @@ backend provides the measurements (``_tip_pose``, ``_qpos``, ``_joint_limits``,
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
@@ -97,6 +98,7 @@ class TaskCore:
         time_limit: int | None = None,
         failure_keeps_shaping: bool = False,
         reward_form: str = "progress",
+        terminate_on: Sequence[str] | None = None,
     ) -> str:
         """Check and store the task's arguments; returns the robot's registered uid."""
         if not isinstance(robot_uids, str):
@@ -171,6 +173,10 @@ class TaskCore:
         """False (the default): a failure's potential is zero, so a crash gives back the stage
         shaping gathered. True: a failure keeps it and costs only its penalties, so coming close
         to the target before a crash is not worse than hovering away from it."""
+        self.terminate_on = self._check_terminate_on(terminate_on)
+        """The failures that end an episode (``FAIL_REASONS`` names); the others are only
+        penalised (contacts through ``collision``). Default: all of them, as in the paper."""
+        self._terminating = [name in self.terminate_on for name in FAIL_REASONS[1:]]
         self.task_cfg: RobotTaskConfig = ROBOT_TASK_CONFIGS[uid]
         return uid
 
@@ -336,6 +342,18 @@ class TaskCore:
         return goal
 
     @staticmethod
+    def _check_terminate_on(names: Sequence[str] | None) -> tuple[str, ...]:
+        allowed = FAIL_REASONS[1:]
+        if names is None:
+            return allowed
+        if isinstance(names, str) or not all(isinstance(n, str) for n in names):
+            raise ValueError(f"terminate_on must be a list of failure names, got {names!r}")
+        unknown = sorted(set(names) - set(allowed))
+        if unknown:
+            raise ValueError(f"Unknown terminate_on name(s) {unknown}; allowed: {list(allowed)}")
+        return tuple(n for n in allowed if n in names)
+
+    @staticmethod
     def _check_seed(seed) -> None:
         """Refuse a bad reset seed before anything is reset."""
         seeds = (
@@ -387,6 +405,7 @@ class TaskCore:
             ],
             dim=1,
         )
+        fail_flags &= fail_flags.new_tensor(self._terminating)
         fail = fail_flags.any(dim=1)
         # The first failure in FAIL_REASONS order (argmax returns the first maximum).
         fail_reason = torch.where(fail, fail_flags.int().argmax(dim=1) + 1, 0)

@@ -59,6 +59,34 @@ def test_self_collision_fails(env_cache):
     assert float(info["reward_collision"][0]) == 1.0
 
 
+def test_contacts_left_out_of_terminate_on_are_only_penalised(env_cache):
+    env = env_cache(
+        "HybridReach-v1", num_distractors=0, terminate_on=("joint_limit", "object_out_of_workspace")
+    )
+    env.reset(seed=0)
+    set_qpos(env, [0.0, -0.387, -0.78, 0.0, 1.7, 0.0])  # as in the self-collision test
+    fold = {"joint_vel": np.array([0, 0, 0, 0, 0.3, 0], np.float32), "suction": 0}
+    terminated, info = step_until(env, fold, "self_collision")
+    assert not bool(terminated[0]) and not bool(info["fail"][0])
+    assert int(info["fail_reason"][0]) == 0
+    assert float(info["reward_collision"][0]) == 1.0
+    # The episode goes on, paying the collision penalty while the contact lasts.
+    _, _, terminated, _, info = env.step(ZERO)
+    assert not bool(terminated[0])
+
+
+@pytest.mark.parametrize(
+    "value", [["self"], "self_collision", [1]], ids=["unknown", "bare-string", "not-a-name"]
+)
+def test_bad_terminate_on_is_refused_with_the_allowed_names(value):
+    from .conftest import make
+
+    with pytest.raises(ValueError, match="terminate_on") as err:
+        make("HybridReach-v1", terminate_on=value)
+    if value == ["self"]:
+        assert "self_collision" in str(err.value) and "arm_table_contact" in str(err.value)
+
+
 def test_saturated_command_stops_inside_the_joint_range(env_cache):
     env = env_cache("HybridReach-v1", num_distractors=0)
     env.reset(seed=0)
