@@ -313,6 +313,8 @@ class HybridVectorEnv:
         self._terms: dict[str, np.ndarray] = {}
         self._category_names = _env_list(env, backend, "category_names")
         self._fail_reasons = _env_list(env, backend, "fail_reasons")
+        self.last_infos: dict = {}
+        """The env's info dict of the last step, as the wrapped env returned it (for probes)."""
 
     def _tensor(self, x: Any, dtype: torch.dtype = torch.float32) -> torch.Tensor:
         return torch.as_tensor(np.asarray(x) if not torch.is_tensor(x) else x).to(
@@ -379,6 +381,7 @@ class HybridVectorEnv:
     def step(self, a_d: torch.Tensor, a_c: torch.Tensor) -> VectorStep:
         action = self.spec.to_env(a_d, a_c, as_numpy=self.backend == "gymnasium")
         obs, reward, terminated, truncated, infos = self.env.step(action)
+        self.last_infos = infos
         obs_t = self._obs(obs)
         reward_t = self._tensor(reward).reshape(self.num_envs)
         term = self._tensor(terminated, torch.bool).reshape(self.num_envs)

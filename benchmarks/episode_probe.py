@@ -1,0 +1,83 @@
+"""One deterministic episode of a checkpoint, step by step: what the policy does and expects.
+
+    python benchmarks/episode_probe.py --checkpoint runs/<run>/checkpoints/last.pt --seed 5
+
+Prints per step the mode and its probability, the continuous action, the critics' min Q of the
+action taken, the reward and, on the robot tasks, the tip-to-surface distance and the contacts
+that step; then how the episode ended. For a failure a learning curve cannot explain, such as
+a policy that saturates joints into a crash while its critic expects exactly the crash's
+penalty (docs/benchmarks.md, "The crash attractor").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import tyro
+
+from hybrid_agents.envs.vector import build_env_kwargs, ensure_registered, make_vector_env
+from hybrid_agents.training.agent import restore_agent
+from hybrid_agents.training.checkpoint import load_checkpoint
+from hybrid_agents.training.config import TrainConfig
+
+CONTACTS = ("arm_table_contact", "cup_table_contact", "self_collision", "arm_object_contact")
+
+
+@dataclass
+class Args:
+    checkpoint: str
+    """A checkpoint file or run folder."""
+    seed: int = 5
+    """Reset seed of the episode."""
+    object_split: str | None = None
+    """Object split (default: the one the checkpoint trained on)."""
+    max_steps: int = 100
+    """Stop printing after this many steps."""
+
+
+def _first(infos: dict, key: str) -> float | None:
+    return float(np.asarray(infos[key]).reshape(-1)[0]) if key in infos else None
+
+
+def main(args: Args) -> None:
+    torch.set_num_threads(1)
+    checkpoint = load_checkpoint(args.checkpoint, "cpu")
+    config = TrainConfig.from_dict(checkpoint["config"])
+    ensure_registered(config.env_id)
+    split = args.object_split or config.object_split
+    env_kwargs = build_env_kwargs(config.robot, split, config.env_kwargs)
+    env = make_vector_env(config.env_id, 1, env_kwargs, sim_backend=config.sim_backend,
+                          max_episode_steps=config.max_episode_steps)  # fmt: skip
+    agent = restore_agent(checkpoint, env.obs_dim, env.spec, "cpu", args.seed)
+    algorithm, normalizer = agent.algorithm, agent.normalizer
+    np.set_printoptions(precision=2, suppress=True, sign=" ")
+    obs = env.reset(seed=args.seed)
+    print(f"{config.env_id}, {checkpoint['counters']['env_steps']} env steps, seed {args.seed}")
+    with torch.no_grad():
+        for t in range(args.max_steps):
+            norm = normalizer.normalize(obs)
+            a_d, a_c = algorithm.act(norm, deterministic=True)
+            q = float(algorithm.predict_q(norm, a_c, a_d).min(0).values[0])
+            step = env.step(a_d, a_c)
+            infos = step.episodes and env.last_infos.get("final_info") or env.last_infos
+            gap = _first(infos, "tip_to_object_dist")
+            touching = [name for name in CONTACTS if _first(infos, name)]
+            print(
+                f"{t:3d} mode {int(a_d[0])} a_c {a_c[0].numpy()} Q {q:+6.2f} "
+                f"r {float(step.reward[0]):+.3f}"
+                + (f" gap {gap:.3f}" if gap is not None else "")
+                + (f" {' '.join(touching)}" if touching else "")
+            )
+            obs = step.obs
+            if step.episodes:
+                episode = step.episodes[0]
+                print(f"ended: {episode.outcome} after {episode.length} steps, return "
+                      f"{episode.episode_return:.2f}, category {episode.category}")  # fmt: skip
+                break
+    env.close()
+
+
+if __name__ == "__main__":
+    main(tyro.cli(Args))
