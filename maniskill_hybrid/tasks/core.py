@@ -174,8 +174,9 @@ class TaskCore:
         shaping gathered. True: a failure keeps it and costs only its penalties, so coming close
         to the target before a crash is not worse than hovering away from it."""
         self.terminate_on = self._check_terminate_on(terminate_on)
-        """The failures that end an episode (``FAIL_REASONS`` names); the others are only
-        penalised (contacts through ``collision``). Default: all of them, as in the paper."""
+        """The failures that end an episode (``FAIL_REASONS`` names); a contact left out is
+        only penalised (``collision``), an object out of the workspace by ``workspace``, and a
+        joint limit by nothing. Default: all of them, as in the paper."""
         self._terminating = [name in self.terminate_on for name in FAIL_REASONS[1:]]
         self.task_cfg: RobotTaskConfig = ROBOT_TASK_CONFIGS[uid]
         return uid
@@ -346,7 +347,7 @@ class TaskCore:
         allowed = FAIL_REASONS[1:]
         if names is None:
             return allowed
-        if isinstance(names, str) or not all(isinstance(n, str) for n in names):
+        if not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names):
             raise ValueError(f"terminate_on must be a list of failure names, got {names!r}")
         unknown = sorted(set(names) - set(allowed))
         if unknown:

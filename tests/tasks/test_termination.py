@@ -76,7 +76,9 @@ def test_contacts_left_out_of_terminate_on_are_only_penalised(env_cache):
 
 
 @pytest.mark.parametrize(
-    "value", [["self"], "self_collision", [1]], ids=["unknown", "bare-string", "not-a-name"]
+    "value",
+    [["self"], "self_collision", [1], 5],
+    ids=["unknown", "bare-string", "not-a-name", "not-a-list"],
 )
 def test_bad_terminate_on_is_refused_with_the_allowed_names(value):
     from .conftest import make
