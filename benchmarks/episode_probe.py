@@ -61,7 +61,9 @@ def main(args: Args) -> None:
             a_d, a_c = algorithm.act(norm, deterministic=True)
             q = float(algorithm.predict_q(norm, a_c, a_d).min(0).values[0])
             step = env.step(a_d, a_c)
-            infos = step.episodes and env.last_infos.get("final_info") or env.last_infos
+            infos = env.last_infos
+            if step.episodes and "final_info" in infos:  # the top level describes the reset
+                infos = infos["final_info"]
             gap = _first(infos, "tip_to_object_dist")
             touching = [name for name in CONTACTS if _first(infos, name)]
             print(

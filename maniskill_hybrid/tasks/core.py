@@ -406,7 +406,8 @@ class TaskCore:
             ],
             dim=1,
         )
-        fail_flags &= fail_flags.new_tensor(self._terminating)
+        if not all(self._terminating):  # the default (all terminate) skips the mask
+            fail_flags &= fail_flags.new_tensor(self._terminating)
         fail = fail_flags.any(dim=1)
         # The first failure in FAIL_REASONS order (argmax returns the first maximum).
         fail_reason = torch.where(fail, fail_flags.int().argmax(dim=1) + 1, 0)
