@@ -29,6 +29,7 @@ from __future__ import annotations
 import csv
 import json
 import multiprocessing as mp
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,6 +42,7 @@ from hybrid_agents.algorithms.common import AlgorithmConfig
 from hybrid_agents.training.checkpoint import atomic_write_text
 from hybrid_agents.training.config import TrainConfig
 from hybrid_agents.training.logger import CSV_NAME, read_metrics
+from hybrid_agents.training.presets import peek_env_and_preset, task_defaults
 from hybrid_agents.training.validation import validate_train_config
 
 EXPLORATION_METRICS = ("losses/discrete_entropy", "losses/epsilon")
@@ -84,9 +86,10 @@ class Args:
 
 
 def train_config(args: Args, algorithm: str, seed: int) -> TrainConfig:
+    """The task's defaults (hybrid_agents/training/presets.py) with this sweep's settings."""
     algo = AlgorithmConfig(**{**vars(args.algo), "hidden_sizes": tuple(args.hidden_sizes)})
-    return TrainConfig(
-        env_id=args.env_id, robot=args.robot, algorithm=algorithm, seed=seed,
+    return task_defaults(
+        args.env_id, robot=args.robot, algorithm=algorithm, seed=seed,
         total_env_steps=args.total_env_steps, learning_starts=args.learning_starts,
         run_dir=str(args.out / algorithm / f"seed{seed}"), eval_interval=args.eval_interval,
         eval_episodes=args.eval_episodes, checkpoint_interval=args.eval_interval,
@@ -365,7 +368,8 @@ def report(args: Args, results: list[dict]) -> None:
 
 
 def main() -> None:
-    args = tyro.cli(Args)
+    env_id, _ = peek_env_and_preset(sys.argv[1:], Args.env_id)
+    args = tyro.cli(Args, default=Args(env_id=env_id, algo=task_defaults(env_id).algo))
     unknown = sorted(set(args.algorithms) - set(ALGORITHMS))
     if unknown:
         raise SystemExit(f"unknown algorithm(s) {unknown}; known: {', '.join(ALGORITHMS)}")

@@ -5,7 +5,7 @@
         --eval-interval 10000 --demo-episodes 20 --demo-ratio 0.1 --out runs/bench_pick_demos
 
 Each seed is one ordinary training run folder under ``--out`` (``seed{N}``), trained with the
-trainer's defaults plus the flags below, evaluated every ``--eval-interval`` env steps over
+task's defaults (hybrid_agents/training/presets.py; ``--help`` shows them) plus the flags below, evaluated every ``--eval-interval`` env steps over
 ``--eval-episodes`` deterministic episodes, and checkpointed at every evaluation, so rerunning
 the same command resumes an interrupted run instead of starting over. When a run has finished,
 its last checkpoint is evaluated over ``--final-trials`` (100, the paper's protocol) on the train
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import multiprocessing as mp
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +29,7 @@ import tyro
 from hybrid_agents.algorithms import AlgorithmConfig
 from hybrid_agents.training.config import TrainConfig
 from hybrid_agents.training.logger import CSV_NAME, read_metrics
+from hybrid_agents.training.presets import peek_env_and_preset, task_defaults
 from hybrid_agents.training.validation import validate_train_config
 
 
@@ -49,14 +51,14 @@ class Args:
     """Seeds trained in parallel (processes, one torch thread each)."""
     out: Path = Path("runs/bench_multistage")
     env_kwargs: str = "{}"
-    """Further gym.make kwargs as JSON (the trainer's --env-kwargs), e.g. '{"reward_form": "level"}'."""
+    """Further gym.make kwargs as JSON (the trainer's --env-kwargs), merged over the task's."""
     algo: AlgorithmConfig = field(default_factory=AlgorithmConfig)
-    """The algorithm's hyperparameters (the trainer's --algo.* flags)."""
+    """The algorithm's hyperparameters (the trainer's --algo.* flags; default: the task's)."""
 
 
 def train_config(args: Args, seed: int) -> TrainConfig:
-    return TrainConfig(
-        env_id=args.env_id, robot=args.robot, object_split="train", seed=seed,
+    return task_defaults(
+        args.env_id, robot=args.robot, object_split="train", seed=seed,
         total_env_steps=args.total_env_steps, run_dir=str(args.out / f"seed{seed}"),
         eval_interval=args.eval_interval, eval_episodes=args.eval_episodes,
         checkpoint_interval=args.eval_interval, progress_bar=False, torch_threads=1,
@@ -130,7 +132,8 @@ def plot(args: Args) -> None:
 
 
 def main() -> None:
-    args = tyro.cli(Args)
+    env_id, _ = peek_env_and_preset(sys.argv[1:], Args.env_id)
+    args = tyro.cli(Args, default=Args(env_id=env_id, algo=task_defaults(env_id).algo))
     for seed in args.seeds:  # bad numbers fail here, before any process starts
         validate_train_config(train_config(args, seed))
     args.out.mkdir(parents=True, exist_ok=True)

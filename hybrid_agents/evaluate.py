@@ -15,7 +15,7 @@ import sys
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import tyro
 
@@ -27,6 +27,7 @@ from hybrid_agents.envs.vector import (
     ensure_registered,
     env_accepts_kwarg,
     make_vector_env,
+    scoring_env_kwargs,
 )
 from hybrid_agents.training.agent import restore_agent
 from hybrid_agents.training.checkpoint import (
@@ -68,6 +69,10 @@ class EvaluateConfig:
     """Result JSON path; default {run}/eval/{checkpoint}__{split}__seed{seed}.json."""
     bias_tail_tolerance: float | None = None
     """Estimation bias tail tolerance (default: the training run's)."""
+    scoring: Literal["paper", "training"] = "paper"
+    """paper: every failure (contact, joint limit, object out of reach) ends the trial
+    unsuccessfully, as the paper scores trials, also for runs trained with some of them only
+    penalised (the env's terminate_on); training: the env terminates as it did in training."""
 
 
 def _json_safe(value: Any) -> Any:
@@ -125,7 +130,11 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
                 f"{env_id} takes no object_split; evaluating without {split!r}", stacklevel=2
             )
             split = None
+    if args.scoring == "paper":
+        env_kwargs = scoring_env_kwargs(env_kwargs)
     trained_kwargs = build_env_kwargs(config.robot, config.object_split, config.env_kwargs)
+    if args.scoring == "paper":  # the scoring rule is no transfer
+        trained_kwargs = scoring_env_kwargs(trained_kwargs)
     # Zero-shot transfer (another split, another robot) is allowed, and said so.
     transfer = {
         key: [trained_kwargs.get(key), env_kwargs.get(key)]
@@ -191,6 +200,7 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
         "gamma": config.algo.gamma,
         "bias_tail_tolerance": tolerance,
         "video_dir": video_dir,
+        "scoring": args.scoring,
         "transfer": transfer,
         **result.to_dict(),
     }

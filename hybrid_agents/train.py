@@ -1,6 +1,7 @@
 """Train an agent: `python -m hybrid_agents.train --env-id HybridReach-v1 --robot uf850`.
 
-Run `python -m hybrid_agents.train --help` for every flag. A run folder holds config.json,
+Run `python -m hybrid_agents.train --help` for every flag; the defaults are the task's
+(`--env-id HybridPick-v1 --help` shows Pick's, hybrid_agents/training/presets.py). A run folder holds config.json,
 TensorBoard events, metrics.csv, learning_curve.png, estimation_bias.png and
 checkpoints/{last,best}.pt; running again with the same --run-dir resumes it.
 """
@@ -10,19 +11,17 @@ from __future__ import annotations
 import json
 import sys
 
-import tyro
-
 from hybrid_agents.envs.spaces import UnsupportedSpaceError
 from hybrid_agents.envs.vector import UnknownEnvError
 from hybrid_agents.training.checkpoint import CheckpointError, ResultWriteError
-from hybrid_agents.training.config import TrainConfig
 from hybrid_agents.training.off_policy import train
+from hybrid_agents.training.presets import config_from_cli
 from hybrid_agents.training.run_lock import RunFolderBusyError
 
 
 def main(argv: list[str] | None = None) -> int:
-    config = tyro.cli(TrainConfig, args=argv)
     try:
+        config = config_from_cli(argv)
         summary = train(config)
     except (
         UnknownEnvError,

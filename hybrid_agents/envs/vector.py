@@ -155,6 +155,16 @@ def build_env_kwargs(
     return kwargs
 
 
+def scoring_env_kwargs(env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The kwargs of an env that scores trials: `env_kwargs` less `terminate_on`.
+
+    A run may train with some failures only penalised (`terminate_on`), but its trials are
+    scored as the paper scores them: every failure ends the episode unsuccessfully, so runs
+    trained with and without the option are compared by one rule.
+    """
+    return {key: value for key, value in env_kwargs.items() if key != "terminate_on"}
+
+
 # -- single envs and videos -----------------------------------------------------------------
 
 

@@ -116,23 +116,22 @@ def expand(
 
 
 def train_config(trial: Trial):
-    """The TrainConfig of a trial's run (the trainer's defaults, the budget, the overrides)."""
-    from hybrid_agents.algorithms import AlgorithmConfig
-    from hybrid_agents.training.config import TrainConfig
+    """The TrainConfig of a trial's run: the task's defaults (hybrid_agents.training.presets),
+    the budget, then the overrides (their env_kwargs merged over the task's)."""
+    from hybrid_agents.training.presets import task_defaults
 
     overrides = dict(trial.train_overrides)
     algo_fields = dict(overrides.pop("algo", {}))
     if "hidden_sizes" in algo_fields:  # a JSON list
         algo_fields["hidden_sizes"] = tuple(algo_fields["hidden_sizes"])
-    algo = AlgorithmConfig(**algo_fields)
     needs_split = any(split is not None for split in trial.splits)
     b = trial.budget
-    return TrainConfig(
-        env_id=trial.env_id, robot=trial.robot, object_split="train" if needs_split else None,
+    return task_defaults(
+        trial.env_id, robot=trial.robot, object_split="train" if needs_split else None,
         algorithm=trial.algorithm, seed=trial.seed, total_env_steps=b.total_env_steps,
         run_dir=str(trial.run_dir), eval_interval=b.eval_interval, eval_episodes=b.eval_episodes,
         checkpoint_interval=b.eval_interval, progress_bar=False, torch_threads=trial.threads,
-        **overrides, algo=algo,
+        **overrides, algo=algo_fields,
     )  # fmt: skip
 
 

@@ -19,6 +19,7 @@ from hybrid_agents.algorithms.common import AlgorithmConfig
 from hybrid_agents.envs.vector import SimBackend, Vectorization
 
 MatmulPrecision = Literal["highest", "high", "medium"]
+Preset = Literal["task", "none"]
 
 
 @dataclass
@@ -27,6 +28,10 @@ class TrainConfig:
 
     env_id: str = "HybridReach-v1"
     """Gymnasium or ManiSkill env id, e.g. HybridReach-v1 (robot tasks) or HybridToyReach-v0 (toy)."""
+    preset: Preset = "none"
+    """Where the defaults come from: task (the command line's default) = the settings measured for
+    --env-id (Pick, Move and Put differ from Reach; hybrid_agents/training/presets.py, shown by
+    `--env-id HybridPick-v1 --help`), none = this class's own (Reach's)."""
     robot: str | None = None
     """Robot uid, passed to the env as robot_uids= (robot tasks only; not passed when unset)."""
     object_split: str | None = None

@@ -30,7 +30,12 @@ from typing import Any, TypeVar
 import torch
 
 from hybrid_agents.analysis import episode_metrics, plots
-from hybrid_agents.envs.vector import HybridVectorEnv, build_env_kwargs, make_vector_env
+from hybrid_agents.envs.vector import (
+    HybridVectorEnv,
+    build_env_kwargs,
+    make_vector_env,
+    scoring_env_kwargs,
+)
 from hybrid_agents.training.agent import Agent, build_agent, load_agent_state
 from hybrid_agents.training.checkpoint import (
     BEST_CHECKPOINT,
@@ -211,6 +216,8 @@ def open_run(config: TrainConfig, run_type: type[RunT]) -> RunT:
         max_episode_steps=config.max_episode_steps,
     )
     envs = make_vector_env(config.env_id, config.num_envs, **env_args)
+    # Evaluations score as `hybrid_agents.evaluate` does: every failure ends the episode.
+    env_args["env_kwargs"] = scoring_env_kwargs(env_kwargs)
     eval_envs = make_vector_env(config.env_id, config.num_eval_envs, **env_args)
     spaces = {"obs_dim": envs.obs_dim, "action": envs.spec.describe()}
     try:

@@ -1,0 +1,135 @@
+"""Per-task training defaults: the settings each task was measured to learn with.
+
+`TrainConfig()`'s own defaults are the ones Reach and the toy envs learn with (one update per
+env step, learning rates 1e-3). Pick, Move and Put learn with others (docs/benchmarks.md,
+"Multi-stage tasks"): half an update per env step, learning rates 3e-4, LayerNorm critics,
+modes held for 10 steps, the level reward form, and contacts penalised instead of ending the
+episode (ending it made a crash the cheapest early return, the "crash attractor").
+
+`task_defaults(env_id)` is the config the trainer starts from for an env id (`--preset task`,
+the default); every flag given on the command line overrides its field, and `--env-kwargs` is
+merged key by key over the preset's env kwargs. `--preset none` starts from `TrainConfig()`.
+The PyBullet twins (``pybullet/Hybrid*-v1``) get their task's preset too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+from typing import Any, get_args
+
+from hybrid_agents.algorithms.common import AlgorithmConfig
+from hybrid_agents.training.config import Preset, TrainConfig
+
+MULTI_STAGE: dict[str, Any] = {
+    "total_env_steps": 500_000,
+    "replay_ratio": 0.5,
+    "eval_interval": 25_000,
+    "eval_episodes": 20,
+    "checkpoint_interval": 25_000,
+    "env_kwargs": {
+        "reward_form": "level",
+        "reward_weights": {"approach": 1, "transport": 2, "jerk": 5},
+        "terminate_on": ["joint_limit", "object_out_of_workspace"],
+    },
+    "algo": {
+        "actor_lr": 3e-4,
+        "critic_lr": 3e-4,
+        "critic_layer_norm": True,
+        "mode_hold_steps": 10,
+        "discrete_epsilon": 0.1,
+    },
+}
+"""Pick, Move and Put: the settings of the Pick runs in docs/benchmarks.md."""
+
+TASK_PRESETS: dict[str, dict[str, Any]] = {
+    "HybridPick-v1": MULTI_STAGE,
+    "HybridMove-v1": MULTI_STAGE,
+    "HybridPut-v1": MULTI_STAGE,
+}
+"""Task id (without a ``pybullet/`` prefix) -> TrainConfig fields that differ from its defaults."""
+
+PRESETS: tuple[str, ...] = get_args(Preset)
+
+
+def preset_fields(env_id: str) -> dict[str, Any]:
+    """The fields the task preset of `env_id` sets ({} for tasks that use the class defaults)."""
+    return TASK_PRESETS.get(env_id.removeprefix("pybullet/"), {})
+
+
+def task_defaults(env_id: str, preset: str = "task", **fields: Any) -> TrainConfig:
+    """The TrainConfig a run on `env_id` starts from (`preset` "none": the class defaults), with
+    `fields` set on top.
+
+    `env_kwargs` in `fields` (a JSON string or a dict) is merged over the preset's; `algo`
+    (an AlgorithmConfig or a dict of its fields) replaces the preset's algorithm settings
+    field by field when a dict, wholesale when an AlgorithmConfig.
+    """
+    if preset not in PRESETS:
+        raise ValueError(f"preset {preset!r} is not one of {', '.join(PRESETS)}")
+    chosen = preset_fields(env_id) if preset == "task" else {}
+    algo = fields.pop("algo", None)
+    if isinstance(algo, AlgorithmConfig):
+        algo_config = algo
+    else:
+        algo_config = AlgorithmConfig(**{**chosen.get("algo", {}), **(algo or {})})
+    env_kwargs = merge_env_kwargs(chosen.get("env_kwargs", {}), fields.pop("env_kwargs", "{}"))
+    loop = {k: v for k, v in chosen.items() if k not in ("algo", "env_kwargs")}
+    loop.update(fields)
+    return TrainConfig(
+        env_id=env_id, preset=preset, env_kwargs=env_kwargs, algo=algo_config, **loop
+    )
+
+
+def merge_env_kwargs(base: dict[str, Any] | str, extra: dict[str, Any] | str) -> str:
+    """JSON of `base` with the keys of `extra` put over it (either may be a JSON string)."""
+    merged = dict(_as_dict(base, "preset"))
+    merged.update(_as_dict(extra, "--env-kwargs"))
+    return json.dumps(merged)
+
+
+def _as_dict(value: dict[str, Any] | str, what: str) -> dict[str, Any]:
+    if isinstance(value, dict):
+        return value
+    try:
+        parsed = json.loads(value)
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{what} {value!r} is not valid JSON: {err}") from None
+    if not isinstance(parsed, dict):
+        raise ValueError(
+            f'{what} {value!r} must be a JSON object, e.g. \'{{"reward_form": "level"}}\''
+        )
+    return parsed
+
+
+def config_from_cli(argv: list[str] | None = None) -> TrainConfig:
+    """Parse a trainer command line over the defaults of its --env-id and --preset.
+
+    Two passes: --env-id and --preset are read first, so that tyro's defaults (and `--help`)
+    are the task's; then the flags given override those defaults, `--env-kwargs` key by key.
+    """
+    import sys
+
+    import tyro
+
+    argv = sys.argv[1:] if argv is None else argv
+    env_id, preset = peek_env_and_preset(argv)
+    default = task_defaults(env_id, preset)
+    config = tyro.cli(TrainConfig, default=default, args=argv)
+    if config.env_id != env_id or config.preset != preset:  # tyro read them differently
+        default = task_defaults(config.env_id, config.preset)
+    return dataclasses.replace(
+        config, env_kwargs=merge_env_kwargs(default.env_kwargs, config.env_kwargs)
+    )
+
+
+def peek_env_and_preset(argv: list[str], default_env: str = TrainConfig.env_id) -> tuple[str, str]:
+    """The --env-id and --preset of a command line, read before tyro builds the defaults."""
+    parser = argparse.ArgumentParser(add_help=False)
+    parser.add_argument("--env-id", "--env_id", default=default_env)
+    parser.add_argument("--preset", default="task")
+    known, _ = parser.parse_known_args(argv)
+    if known.preset not in PRESETS:
+        raise ValueError(f"--preset {known.preset!r} is not one of {', '.join(PRESETS)}")
+    return known.env_id, known.preset

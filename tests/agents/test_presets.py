@@ -1,0 +1,142 @@
+"""Per-task training defaults: what the trainer starts from for each task, and how flags win."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shlex
+from pathlib import Path
+
+import pytest
+
+from hybrid_agents import evaluate, train
+from hybrid_agents.envs.vector import scoring_env_kwargs
+from hybrid_agents.experiments.grids import PROFILES
+from hybrid_agents.experiments.trials import Trial, train_config
+from hybrid_agents.training.config import TrainConfig
+from hybrid_agents.training.presets import config_from_cli, task_defaults
+
+# The command of the Pick runs in docs/benchmarks.md ("Half an update per env step", contacts
+# penalised), every setting spelled out: the preset must reproduce it.
+MEASURED_PICK = (
+    "--env-id HybridPick-v1 --robot uf850 --object-split train --total-env-steps 500000 "
+    "--replay-ratio 0.5 --eval-interval 25000 --eval-episodes 20 --checkpoint-interval 25000 "
+    "--algo.critic-layer-norm --algo.mode-hold-steps 10 --algo.discrete-epsilon 0.1 "
+    "--algo.actor-lr 3e-4 --algo.critic-lr 3e-4 --env-kwargs "
+    """'{"reward_form": "level", "reward_weights": {"approach": 1, "transport": 2, "jerk": 5}, """
+    """"terminate_on": ["joint_limit", "object_out_of_workspace"]}'"""
+)
+
+
+def without_preset_tag(config: TrainConfig) -> dict:
+    data = dataclasses.replace(config, preset="none").to_dict()
+    data["env_kwargs"] = json.loads(data["env_kwargs"])
+    return data
+
+
+@pytest.mark.parametrize("env_id", ["HybridPick-v1", "HybridMove-v1", "HybridPut-v1"])
+def test_multi_stage_preset_is_the_measured_pick_command(env_id: str) -> None:
+    preset = config_from_cli(["--env-id", env_id, "--robot", "uf850", "--object-split", "train"])
+    spelled_out = config_from_cli([*shlex.split(MEASURED_PICK), "--preset", "none"])
+    assert preset.preset == "task" and spelled_out.preset == "none"
+    assert without_preset_tag(preset) == {
+        **without_preset_tag(spelled_out),
+        "env_id": env_id,
+    }
+
+
+def test_reach_and_toy_envs_keep_the_class_defaults() -> None:
+    assert without_preset_tag(config_from_cli([])) == without_preset_tag(TrainConfig())
+    toy = config_from_cli(["--env-id", "HybridToyReach-v0"])
+    assert without_preset_tag(toy) == without_preset_tag(TrainConfig(env_id="HybridToyReach-v0"))
+
+
+def test_flags_override_the_preset_field_by_field() -> None:
+    config = config_from_cli(
+        ["--env-id", "HybridPick-v1", "--replay-ratio", "1", "--algo.actor-lr", "1e-3"]
+    )
+    assert config.replay_ratio == 1.0 and config.algo.actor_lr == 1e-3
+    assert config.algo.critic_lr == 3e-4 and config.algo.critic_layer_norm  # still the preset's
+    assert config.total_env_steps == 500_000
+
+
+def test_env_kwargs_are_merged_over_the_preset_key_by_key() -> None:
+    config = config_from_cli(
+        [
+            "--env-id",
+            "HybridPick-v1",
+            "--env-kwargs",
+            '{"action_form": "tuple", "reward_form": "paper"}',
+        ]
+    )
+    kwargs = json.loads(config.env_kwargs)
+    assert kwargs["action_form"] == "tuple" and kwargs["reward_form"] == "paper"
+    assert kwargs["terminate_on"] == ["joint_limit", "object_out_of_workspace"]
+
+
+def test_preset_none_gives_the_class_defaults_for_pick() -> None:
+    config = config_from_cli(["--env-id", "HybridPick-v1", "--preset", "none"])
+    assert config == TrainConfig(env_id="HybridPick-v1")
+
+
+def test_the_pybullet_twin_gets_its_tasks_preset() -> None:
+    twin = task_defaults("pybullet/HybridPick-v1")
+    assert twin.replay_ratio == 0.5 and "terminate_on" in json.loads(twin.env_kwargs)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--preset", "paper"], "--preset 'paper' is not one of task, none"),
+        (["--env-kwargs", "[1, 2]"], "must be a JSON object"),
+        (["--env-kwargs", "{bad"], "is not valid JSON"),
+    ],
+)
+def test_bad_preset_or_env_kwargs_exit_2_and_write_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture, args: list[str], message: str
+) -> None:
+    run_dir = tmp_path / "run"
+    code = train.main(["--env-id", "HybridPick-v1", "--run-dir", str(run_dir), *args])
+    assert code == 2
+    assert message in capsys.readouterr().err
+    assert not run_dir.exists()
+
+
+def test_experiment_trials_start_from_the_task_preset(tmp_path: Path) -> None:
+    trial = Trial(
+        algorithm="hybrid_td3", env_id="HybridPut-v1", robot="uf850", seed=3, profile="smoke",
+        budget=PROFILES["smoke"], splits=("train", "unseen"),
+        train_overrides={"batch_size": 128, "algo": {"actor_lr": 1e-4}},
+        out=str(tmp_path), threads=1,
+    )  # fmt: skip
+    config = train_config(trial)
+    assert config.replay_ratio == 0.5 and config.algo.critic_layer_norm
+    assert config.batch_size == 128 and config.algo.actor_lr == 1e-4
+    assert config.total_env_steps == PROFILES["smoke"].total_env_steps
+
+
+@pytest.mark.parametrize(("scoring", "kept"), [("paper", False), ("training", True)])
+def test_evaluation_scores_every_failure_as_the_paper_unless_told(
+    trained_run: Path, monkeypatch: pytest.MonkeyPatch, scoring: str, kept: bool
+) -> None:
+    built: dict = {}
+
+    def capture(env_id, num_envs, env_kwargs, **_):
+        built.update(env_kwargs)
+        raise RuntimeError("built")
+
+    monkeypatch.setattr(evaluate, "make_vector_env", capture)
+    args = evaluate.EvaluateConfig(
+        checkpoint=str(trained_run / "checkpoints" / "last.pt"),
+        env_kwargs='{"terminate_on": ["joint_limit"], "max_steps": 20}',
+        scoring=scoring,
+    )
+    with pytest.raises(RuntimeError, match="built"):
+        evaluate.run_evaluation(args)
+    assert ("terminate_on" in built) is kept and built["max_steps"] == 20
+
+
+def test_scoring_kwargs_drop_only_terminate_on() -> None:
+    kwargs = {"terminate_on": ["joint_limit"], "reward_form": "level"}
+    assert scoring_env_kwargs(kwargs) == {"reward_form": "level"}
+    assert kwargs["terminate_on"] == ["joint_limit"]  # the input is not changed
