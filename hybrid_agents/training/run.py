@@ -204,9 +204,16 @@ def open_run(config: TrainConfig, run_type: type[RunT]) -> RunT:
     if checkpoint is not None:
         changed = env_identity_changes(checkpoint["config"], config.to_dict())
         if changed:
+            saved_preset = checkpoint["config"].get("preset", "none")
+            hint = (
+                f"; the run started from preset {saved_preset!r}, so add --preset {saved_preset}"
+                if saved_preset != config.preset
+                else ""
+            )
             raise CheckpointError(
                 f"{checkpoint['path']} was trained on another env; a resume must not change "
                 + ", ".join(f"{key} ({old!r} -> {new!r})" for key, (old, new) in changed.items())
+                + hint
             )
     env_args = dict(
         env_kwargs=env_kwargs,

@@ -139,6 +139,11 @@ def test_corrupt_checkpoint_is_refused_and_nothing_overwritten(
         # Same spaces, another env: accepted silently before; the differences are listed.
         ({"env_kwargs": '{"radius": 5.0}'}, r"env_kwargs \('{}' -> '{\"radius\": 5.0}'\)"),
         ({"max_episode_steps": 7}, r"max_episode_steps \(None -> 7\)"),
+        # A run of the class defaults resumed under a task preset: say how to resume it.
+        (
+            {"env_kwargs": '{"radius": 5.0}', "preset": "task"},
+            "started from preset 'none', so add --preset none",
+        ),
         ({"env_id": "CartPole-v1"}, r"env_id \('HybridToyReach-v0' -> 'CartPole-v1'\)"),
         ({"algo": AlgorithmConfig(hidden_sizes=(16, 16))}, "does not fit the requested networks"),
     ],
