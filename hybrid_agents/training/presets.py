@@ -126,7 +126,7 @@ def config_from_cli(argv: list[str] | None = None) -> TrainConfig:
 
 def peek_env_and_preset(argv: list[str], default_env: str = TrainConfig.env_id) -> tuple[str, str]:
     """The --env-id and --preset of a command line, read before tyro builds the defaults."""
-    parser = argparse.ArgumentParser(add_help=False)
+    parser = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
     parser.add_argument("--env-id", "--env_id", default=default_env)
     parser.add_argument("--preset", default="task")
     known, _ = parser.parse_known_args(argv)
