@@ -40,7 +40,7 @@ import tyro
 from hybrid_agents.algorithms import ALGORITHMS
 from hybrid_agents.algorithms.common import AlgorithmConfig
 from hybrid_agents.training.checkpoint import atomic_write_text
-from hybrid_agents.training.config import TrainConfig
+from hybrid_agents.training.config import Preset, TrainConfig
 from hybrid_agents.training.logger import CSV_NAME, read_metrics
 from hybrid_agents.training.presets import peek_env_and_preset, task_defaults
 from hybrid_agents.training.validation import validate_train_config
@@ -66,6 +66,8 @@ class Args:
     env_id: str = "HybridToySequence-v0"
     robot: str | None = None
     """Robot uid for the robot tasks (None: not passed)."""
+    preset: Preset = "task"
+    """The trainer's --preset: task (the task's defaults) or none (the class defaults)."""
     algorithms: tuple[str, ...] = tuple(ALGORITHMS)
     seeds: tuple[int, ...] = (1, 2)
     total_env_steps: int = 20_000
@@ -89,7 +91,7 @@ def train_config(args: Args, algorithm: str, seed: int) -> TrainConfig:
     """The task's defaults (hybrid_agents/training/presets.py) with this sweep's settings."""
     algo = AlgorithmConfig(**{**vars(args.algo), "hidden_sizes": tuple(args.hidden_sizes)})
     return task_defaults(
-        args.env_id, robot=args.robot, algorithm=algorithm, seed=seed,
+        args.env_id, args.preset, robot=args.robot, algorithm=algorithm, seed=seed,
         total_env_steps=args.total_env_steps, learning_starts=args.learning_starts,
         run_dir=str(args.out / algorithm / f"seed{seed}"), eval_interval=args.eval_interval,
         eval_episodes=args.eval_episodes, checkpoint_interval=args.eval_interval,
@@ -368,8 +370,12 @@ def report(args: Args, results: list[dict]) -> None:
 
 
 def main() -> None:
-    env_id, _ = peek_env_and_preset(sys.argv[1:], Args.env_id)
-    args = tyro.cli(Args, default=Args(env_id=env_id, algo=task_defaults(env_id).algo))
+    try:
+        env_id, preset = peek_env_and_preset(sys.argv[1:], Args.env_id)
+    except ValueError as err:
+        raise SystemExit(f"error: {err}") from None
+    default = Args(env_id=env_id, preset=preset, algo=task_defaults(env_id, preset).algo)
+    args = tyro.cli(Args, default=default)
     unknown = sorted(set(args.algorithms) - set(ALGORITHMS))
     if unknown:
         raise SystemExit(f"unknown algorithm(s) {unknown}; known: {', '.join(ALGORITHMS)}")

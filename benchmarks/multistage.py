@@ -27,7 +27,7 @@ import numpy as np
 import tyro
 
 from hybrid_agents.algorithms import AlgorithmConfig
-from hybrid_agents.training.config import TrainConfig
+from hybrid_agents.training.config import Preset, TrainConfig
 from hybrid_agents.training.logger import CSV_NAME, read_metrics
 from hybrid_agents.training.presets import peek_env_and_preset, task_defaults
 from hybrid_agents.training.validation import validate_train_config
@@ -37,6 +37,8 @@ from hybrid_agents.training.validation import validate_train_config
 class Args:
     env_id: str = "HybridPick-v1"
     robot: str = "uf850"
+    preset: Preset = "task"
+    """The trainer's --preset: task (the task's defaults) or none (the class defaults)."""
     seeds: tuple[int, ...] = (1, 2)
     total_env_steps: int = 500_000
     eval_interval: int = 25_000
@@ -58,7 +60,7 @@ class Args:
 
 def train_config(args: Args, seed: int) -> TrainConfig:
     return task_defaults(
-        args.env_id, robot=args.robot, object_split="train", seed=seed,
+        args.env_id, args.preset, robot=args.robot, object_split="train", seed=seed,
         total_env_steps=args.total_env_steps, run_dir=str(args.out / f"seed{seed}"),
         eval_interval=args.eval_interval, eval_episodes=args.eval_episodes,
         checkpoint_interval=args.eval_interval, progress_bar=False, torch_threads=1,
@@ -132,8 +134,12 @@ def plot(args: Args) -> None:
 
 
 def main() -> None:
-    env_id, _ = peek_env_and_preset(sys.argv[1:], Args.env_id)
-    args = tyro.cli(Args, default=Args(env_id=env_id, algo=task_defaults(env_id).algo))
+    try:
+        env_id, preset = peek_env_and_preset(sys.argv[1:], Args.env_id)
+    except ValueError as err:
+        raise SystemExit(f"error: {err}") from None
+    default = Args(env_id=env_id, preset=preset, algo=task_defaults(env_id, preset).algo)
+    args = tyro.cli(Args, default=default)
     for seed in args.seeds:  # bad numbers fail here, before any process starts
         validate_train_config(train_config(args, seed))
     args.out.mkdir(parents=True, exist_ok=True)

@@ -20,8 +20,8 @@ import tyro
 
 from hybrid_agents.evaluate import EvaluateConfig, run_evaluation
 from hybrid_agents.training.checkpoint import atomic_write_text
-from hybrid_agents.training.config import TrainConfig
 from hybrid_agents.training.off_policy import train
+from hybrid_agents.training.presets import task_defaults
 
 SPLITS = ("train", "unseen")
 
@@ -51,8 +51,8 @@ def main(demo: DemoConfig) -> dict:
         demo.run_dir or f"runs/demo__{demo.env_id}__{demo.robot}__{time.strftime('%Y%m%d-%H%M%S')}"
     )
     started = time.time()
-    config = TrainConfig(
-        env_id=demo.env_id, robot=demo.robot, object_split="train", total_env_steps=demo.total_env_steps,
+    config = task_defaults(  # the task's defaults (presets), this demo's budget on top
+        demo.env_id, robot=demo.robot, object_split="train", total_env_steps=demo.total_env_steps,
         seed=demo.seed, run_dir=str(run_dir), learning_starts=min(5_000, demo.total_env_steps // 4),
         eval_interval=max(demo.total_env_steps // 8, 1), eval_episodes=20,
         checkpoint_interval=max(demo.total_env_steps // 4, 1),

@@ -131,6 +131,11 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
             )
             split = None
     if args.scoring == "paper":
+        if args.env_kwargs is not None and "terminate_on" in env_kwargs:
+            raise ValueError(
+                "--env-kwargs sets terminate_on, but --scoring paper (the default) ends a trial "
+                "at every failure; add --scoring training to evaluate with that terminate_on"
+            )
         env_kwargs = scoring_env_kwargs(env_kwargs)
     trained_kwargs = build_env_kwargs(config.robot, config.object_split, config.env_kwargs)
     if args.scoring == "paper":  # the scoring rule is no transfer
@@ -155,7 +160,8 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
         if args.output
         else run_dir
         / "eval"
-        / f"{checkpoint_path.stem}__{_env_tag(env_id, config.env_id)}{split or 'default'}__seed{args.seed}.json"
+        / f"{checkpoint_path.stem}__{_env_tag(env_id, config.env_id)}{split or 'default'}"
+        f"__seed{args.seed}{'' if args.scoring == 'paper' else '__scoring-training'}.json"
     )
     if output.resolve() == checkpoint_path.resolve():
         raise ValueError(f"--output {output} would overwrite the checkpoint")

@@ -48,6 +48,13 @@ class Trial:
         if self.train_overrides:
             text = json.dumps(self.train_overrides, sort_keys=True)
             name += "__" + hashlib.sha1(text.encode()).hexdigest()[:8]
+        # A task trained from a preset (hybrid_agents.training.presets) is named by it, so
+        # trials of other settings (an older preset, the class defaults) are not taken for it.
+        from hybrid_agents.training.presets import preset_fields
+
+        if self.train_overrides.get("preset", "task") == "task" and preset_fields(self.env_id):
+            text = json.dumps(preset_fields(self.env_id), sort_keys=True)
+            name += "__preset" + hashlib.sha1(text.encode()).hexdigest()[:6]
         return name
 
     @property

@@ -38,6 +38,7 @@ import torch
 from hybrid_agents.algorithms import get_algorithm
 from hybrid_agents.training.checkpoint import LAST_CHECKPOINT
 from hybrid_agents.training.config import TrainConfig
+from hybrid_agents.training.presets import task_defaults
 from hybrid_agents.training.rollout_buffer import RolloutBuffer
 from hybrid_agents.training.run import (
     Run,
@@ -69,7 +70,9 @@ def validate_on_policy_config(config: TrainConfig) -> None:
     validate_train_config(config)
     if not getattr(get_algorithm(config.algorithm), "on_policy", False):
         raise ValueError(f"{config.algorithm} is off-policy; train it with the off-policy loop")
-    defaults = {f.name: f.default for f in fields(TrainConfig)}
+    # Set but ignored means: other than the defaults the run started from (its task's preset).
+    preset = task_defaults(config.env_id, config.preset)
+    defaults = {f.name: getattr(preset, f.name) for f in fields(TrainConfig)}
     flag = {name: "--" + name.replace("_", "-") for name in defaults}
     refused = [f"{flag[n]} {getattr(config, n)!r}" for n in REFUSED_FIELDS if getattr(config, n)]
     if refused:

@@ -9,7 +9,8 @@ episode (ending it made a crash the cheapest early return, the "crash attractor"
 `task_defaults(env_id)` is the config the trainer starts from for an env id (`--preset task`,
 the default); every flag given on the command line overrides its field, and `--env-kwargs` is
 merged key by key over the preset's env kwargs. `--preset none` starts from `TrainConfig()`.
-The PyBullet twins (``pybullet/Hybrid*-v1``) get their task's preset too.
+The PyBullet twins (``pybullet/Hybrid*-v1``, not measured there) and ``module:Hybrid*-v1`` ids
+get their task's preset too.
 """
 
 from __future__ import annotations
@@ -55,7 +56,8 @@ PRESETS: tuple[str, ...] = get_args(Preset)
 
 def preset_fields(env_id: str) -> dict[str, Any]:
     """The fields the task preset of `env_id` sets ({} for tasks that use the class defaults)."""
-    return TASK_PRESETS.get(env_id.removeprefix("pybullet/"), {})
+    task = env_id.split(":")[-1].removeprefix("pybullet/")  # module:Env-vN and the twins too
+    return TASK_PRESETS.get(task, {})
 
 
 def task_defaults(env_id: str, preset: str = "task", **fields: Any) -> TrainConfig:
@@ -117,8 +119,12 @@ def config_from_cli(argv: list[str] | None = None) -> TrainConfig:
     env_id, preset = peek_env_and_preset(argv)
     default = task_defaults(env_id, preset)
     config = tyro.cli(TrainConfig, default=default, args=argv)
-    if config.env_id != env_id or config.preset != preset:  # tyro read them differently
-        default = task_defaults(config.env_id, config.preset)
+    if config.env_id != env_id or config.preset != preset:
+        raise ValueError(
+            f"could not read --env-id and --preset before parsing (read {env_id!r}, {preset!r}; "
+            f"the full parse gave {config.env_id!r}, {config.preset!r}); write them as "
+            "--env-id ID --preset NAME"
+        )
     return dataclasses.replace(
         config, env_kwargs=merge_env_kwargs(default.env_kwargs, config.env_kwargs)
     )

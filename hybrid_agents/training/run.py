@@ -20,6 +20,7 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from collections import deque
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -77,6 +78,28 @@ def env_identity_changes(
         for key in ENV_IDENTITY
         if norm(key, saved.get(key)) != norm(key, requested.get(key))
     }
+
+
+def warn_preset_switch(saved: dict[str, Any], config: TrainConfig) -> None:
+    """A resume from another preset changes the settings the run learned with: say which."""
+    saved_preset = saved.get("preset", "none")
+    if saved_preset == config.preset:
+        return
+    requested = config.to_dict()
+    skip = {"preset", "run_dir", "runs_root", "total_env_steps", "progress_bar", "algo"}
+    changed = [k for k in requested if k not in skip and saved.get(k) != requested[k]]
+    changed += [
+        f"algo.{k}"
+        for k, v in requested["algo"].items()
+        if saved.get("algo", {}).get(k) != (list(v) if isinstance(v, tuple) else v)
+    ]
+    if changed:
+        warnings.warn(
+            f"resuming a run started from preset {saved_preset!r} with preset {config.preset!r}: "
+            f"{', '.join(changed)} differ from the run's settings; add --preset {saved_preset} "
+            "and the run's flags to keep them",
+            stacklevel=2,
+        )
 
 
 # -- the run's state --------------------------------------------------------------------------
@@ -215,6 +238,7 @@ def open_run(config: TrainConfig, run_type: type[RunT]) -> RunT:
                 + ", ".join(f"{key} ({old!r} -> {new!r})" for key, (old, new) in changed.items())
                 + hint
             )
+        warn_preset_switch(checkpoint["config"], config)
     env_args = dict(
         env_kwargs=env_kwargs,
         device=device,

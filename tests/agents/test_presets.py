@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import shlex
+import shutil
 from pathlib import Path
 
 import pytest
@@ -66,11 +67,11 @@ def test_env_kwargs_are_merged_over_the_preset_key_by_key() -> None:
             "--env-id",
             "HybridPick-v1",
             "--env-kwargs",
-            '{"action_form": "tuple", "reward_form": "paper"}',
+            '{"action_space_format": "tuple", "reward_form": "paper"}',
         ]
     )
     kwargs = json.loads(config.env_kwargs)
-    assert kwargs["action_form"] == "tuple" and kwargs["reward_form"] == "paper"
+    assert kwargs["action_space_format"] == "tuple" and kwargs["reward_form"] == "paper"
     assert kwargs["terminate_on"] == ["joint_limit", "object_out_of_workspace"]
 
 
@@ -119,18 +120,24 @@ def test_experiment_trials_start_from_the_task_preset(tmp_path: Path) -> None:
 def test_evaluation_scores_every_failure_as_the_paper_unless_told(
     trained_run: Path, monkeypatch: pytest.MonkeyPatch, scoring: str, kept: bool
 ) -> None:
+    """A run trained with some failures only penalised is evaluated with them terminating."""
+    real_load = evaluate.load_checkpoint
+
+    def trained_with_terminate_on(path, map_location):
+        checkpoint = real_load(path, map_location)
+        kwargs = {"terminate_on": ["joint_limit"], "max_steps": 20}
+        checkpoint["config"]["env_kwargs"] = json.dumps(kwargs)
+        return checkpoint
+
     built: dict = {}
 
     def capture(env_id, num_envs, env_kwargs, **_):
         built.update(env_kwargs)
         raise RuntimeError("built")
 
+    monkeypatch.setattr(evaluate, "load_checkpoint", trained_with_terminate_on)
     monkeypatch.setattr(evaluate, "make_vector_env", capture)
-    args = evaluate.EvaluateConfig(
-        checkpoint=str(trained_run / "checkpoints" / "last.pt"),
-        env_kwargs='{"terminate_on": ["joint_limit"], "max_steps": 20}',
-        scoring=scoring,
-    )
+    args = evaluate.EvaluateConfig(checkpoint=str(trained_run), scoring=scoring)
     with pytest.raises(RuntimeError, match="built"):
         evaluate.run_evaluation(args)
     assert ("terminate_on" in built) is kept and built["max_steps"] == 20
@@ -140,3 +147,47 @@ def test_scoring_kwargs_drop_only_terminate_on() -> None:
     kwargs = {"terminate_on": ["joint_limit"], "reward_form": "level"}
     assert scoring_env_kwargs(kwargs) == {"reward_form": "level"}
     assert kwargs["terminate_on"] == ["joint_limit"]  # the input is not changed
+
+
+def test_a_resume_from_another_preset_names_the_settings_it_changes() -> None:
+    from hybrid_agents.training.run import warn_preset_switch
+
+    saved = TrainConfig(env_id="HybridPick-v1").to_dict()
+    del saved["preset"]  # a config.json written before presets existed
+    with pytest.warns(UserWarning, match="replay_ratio.*algo.actor_lr.*add --preset none"):
+        warn_preset_switch(json.loads(json.dumps(saved)), task_defaults("HybridPick-v1"))
+
+
+def test_experiment_trials_of_a_preset_task_are_named_by_it(tmp_path: Path) -> None:
+    def trial(env_id: str, overrides: dict) -> Trial:
+        return Trial(
+            algorithm="hybrid_td3", env_id=env_id, robot="uf850", seed=1, profile="smoke",
+            budget=PROFILES["smoke"], splits=("train",), train_overrides=overrides,
+            out=str(tmp_path),
+        )  # fmt: skip
+
+    assert "__preset" in trial("HybridPick-v1", {}).trial_id
+    assert "__preset" not in trial("HybridPick-v1", {"preset": "none"}).trial_id
+    assert "__preset" not in trial("HybridReach-v1", {}).trial_id
+
+
+def test_evaluate_refuses_a_terminate_on_it_would_drop(trained_run: Path) -> None:
+    args = evaluate.EvaluateConfig(
+        checkpoint=str(trained_run), env_kwargs='{"terminate_on": ["joint_limit"]}'
+    )
+    with pytest.raises(ValueError, match="add --scoring training"):
+        evaluate.run_evaluation(args)
+
+
+def test_the_training_rule_writes_a_report_of_its_own_name(
+    trained_run: Path, tmp_path: Path
+) -> None:
+    run = tmp_path / "run"
+    shutil.copytree(trained_run, run)
+    paper = evaluate.run_evaluation(evaluate.EvaluateConfig(checkpoint=str(run), num_trials=2))
+    training = evaluate.run_evaluation(
+        evaluate.EvaluateConfig(checkpoint=str(run), num_trials=2, scoring="training")
+    )
+    assert Path(training["output"]).name.endswith("__scoring-training.json")
+    assert Path(paper["output"]).exists() and paper["output"] != training["output"]
+    assert json.loads(Path(training["output"]).read_text())["scoring"] == "training"

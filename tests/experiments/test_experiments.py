@@ -124,9 +124,12 @@ def test_dry_run_lists_trials_and_trains_nothing(tmp_path, capsys):
         == 0
     )
     lines = capsys.readouterr().out.splitlines()
-    assert lines == [
+    names = [
         f"pending hybrid_td3__{t}__uf850__seed1__cpu30k" for t in ("Reach", "Pick", "Move", "Put")
     ]
+    # Reach trains with the class defaults; the multi-stage tasks are named by their preset.
+    assert lines[0] == names[0] and len(lines) == 4
+    assert all(line.startswith(name + "__preset") for line, name in zip(lines[1:], names[1:]))
     assert not (tmp_path / "trials").exists()
 
 
