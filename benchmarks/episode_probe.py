@@ -2,8 +2,8 @@
 
     python benchmarks/episode_probe.py --checkpoint runs/<run>/checkpoints/last.pt --seed 5
 
-Prints per step the mode and its probability, the continuous action, the critics' min Q of the
-action taken, the reward and, on the robot tasks, the tip-to-surface distance and the contacts
+Prints per step the mode, the continuous action, the critics' min Q of the action taken and of
+every mode with the same continuous action, the reward and, on the robot tasks, the tip-to-surface distance and the contacts
 that step; then how the episode ended. For a failure a learning curve cannot explain, such as
 a policy that saturates joints into a crash while its critic expects exactly the crash's
 penalty (docs/benchmarks.md, "The crash attractor").
@@ -60,6 +60,11 @@ def main(args: Args) -> None:
             norm = normalizer.normalize(obs)
             a_d, a_c = algorithm.act(norm, deterministic=True)
             q = float(algorithm.predict_q(norm, a_c, a_d).min(0).values[0])
+            # The value of every mode with the same parameters: which one the critics prefer.
+            by_mode = [
+                float(algorithm.predict_q(norm, a_c, torch.full_like(a_d, k)).min(0).values[0])
+                for k in range(env.spec.num_modes)
+            ]
             step = env.step(a_d, a_c)
             infos = env.last_infos
             if step.episodes and "final_info" in infos:  # the top level describes the reset
@@ -68,6 +73,7 @@ def main(args: Args) -> None:
             touching = [name for name in CONTACTS if _first(infos, name)]
             print(
                 f"{t:3d} mode {int(a_d[0])} a_c {a_c[0].numpy()} Q {q:+6.2f} "
+                f"(by mode {' '.join(f'{v:+.2f}' for v in by_mode)}) "
                 f"r {float(step.reward[0]):+.3f}"
                 + (f" gap {gap:.3f}" if gap is not None else "")
                 + (f" {' '.join(touching)}" if touching else "")
