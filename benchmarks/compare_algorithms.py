@@ -29,20 +29,18 @@ from __future__ import annotations
 import csv
 import json
 import multiprocessing as mp
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import tyro
 
 from hybrid_agents.algorithms import ALGORITHMS
 from hybrid_agents.algorithms.common import AlgorithmConfig
 from hybrid_agents.training.checkpoint import atomic_write_text
 from hybrid_agents.training.config import Preset, TrainConfig
 from hybrid_agents.training.logger import CSV_NAME, read_metrics
-from hybrid_agents.training.presets import peek_env_and_preset, task_defaults
+from hybrid_agents.training.presets import benchmark_cli, task_defaults
 from hybrid_agents.training.validation import validate_train_config
 
 EXPLORATION_METRICS = ("losses/discrete_entropy", "losses/epsilon")
@@ -370,12 +368,7 @@ def report(args: Args, results: list[dict]) -> None:
 
 
 def main() -> None:
-    try:
-        env_id, preset = peek_env_and_preset(sys.argv[1:], Args.env_id)
-    except ValueError as err:
-        raise SystemExit(f"error: {err}") from None
-    default = Args(env_id=env_id, preset=preset, algo=task_defaults(env_id, preset).algo)
-    args = tyro.cli(Args, default=default)
+    args = benchmark_cli(Args)
     unknown = sorted(set(args.algorithms) - set(ALGORITHMS))
     if unknown:
         raise SystemExit(f"unknown algorithm(s) {unknown}; known: {', '.join(ALGORITHMS)}")

@@ -18,18 +18,16 @@ from __future__ import annotations
 
 import json
 import multiprocessing as mp
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import tyro
 
 from hybrid_agents.algorithms import AlgorithmConfig
 from hybrid_agents.training.config import Preset, TrainConfig
 from hybrid_agents.training.logger import CSV_NAME, read_metrics
-from hybrid_agents.training.presets import peek_env_and_preset, task_defaults
+from hybrid_agents.training.presets import benchmark_cli, task_defaults
 from hybrid_agents.training.validation import validate_train_config
 
 
@@ -134,12 +132,7 @@ def plot(args: Args) -> None:
 
 
 def main() -> None:
-    try:
-        env_id, preset = peek_env_and_preset(sys.argv[1:], Args.env_id)
-    except ValueError as err:
-        raise SystemExit(f"error: {err}") from None
-    default = Args(env_id=env_id, preset=preset, algo=task_defaults(env_id, preset).algo)
-    args = tyro.cli(Args, default=default)
+    args = benchmark_cli(Args)
     for seed in args.seeds:  # bad numbers fail here, before any process starts
         validate_train_config(train_config(args, seed))
     args.out.mkdir(parents=True, exist_ok=True)

@@ -130,6 +130,7 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
                 f"{env_id} takes no object_split; evaluating without {split!r}", stacklevel=2
             )
             split = None
+    trained_kwargs = build_env_kwargs(config.robot, config.object_split, config.env_kwargs)
     if args.scoring == "paper":
         if args.env_kwargs is not None and "terminate_on" in env_kwargs:
             raise ValueError(
@@ -137,9 +138,7 @@ def run_evaluation(args: EvaluateConfig) -> dict[str, Any]:
                 "at every failure; add --scoring training to evaluate with that terminate_on"
             )
         env_kwargs = scoring_env_kwargs(env_kwargs)
-    trained_kwargs = build_env_kwargs(config.robot, config.object_split, config.env_kwargs)
-    if args.scoring == "paper":  # the scoring rule is no transfer
-        trained_kwargs = scoring_env_kwargs(trained_kwargs)
+        trained_kwargs = scoring_env_kwargs(trained_kwargs)  # the scoring rule is no transfer
     # Zero-shot transfer (another split, another robot) is allowed, and said so.
     transfer = {
         key: [trained_kwargs.get(key), env_kwargs.get(key)]

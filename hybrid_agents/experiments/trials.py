@@ -52,8 +52,9 @@ class Trial:
         # trials of other settings (an older preset, the class defaults) are not taken for it.
         from hybrid_agents.training.presets import preset_fields
 
-        if self.train_overrides.get("preset", "task") == "task" and preset_fields(self.env_id):
-            text = json.dumps(preset_fields(self.env_id), sort_keys=True)
+        preset = preset_fields(self.env_id)
+        if self.train_overrides.get("preset", "task") == "task" and preset:
+            text = json.dumps(preset, sort_keys=True)
             name += "__preset" + hashlib.sha1(text.encode()).hexdigest()[:6]
         return name
 

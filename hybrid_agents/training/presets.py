@@ -18,9 +18,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-from typing import Any, get_args
+from typing import Any, TypeVar, get_args
 
 from hybrid_agents.algorithms.common import AlgorithmConfig
+from hybrid_agents.envs.vector import build_env_kwargs
 from hybrid_agents.training.config import Preset, TrainConfig
 
 MULTI_STAGE: dict[str, Any] = {
@@ -52,6 +53,7 @@ TASK_PRESETS: dict[str, dict[str, Any]] = {
 """Task id (without a ``pybullet/`` prefix) -> TrainConfig fields that differ from its defaults."""
 
 PRESETS: tuple[str, ...] = get_args(Preset)
+ArgsT = TypeVar("ArgsT")
 
 
 def preset_fields(env_id: str) -> dict[str, Any]:
@@ -86,23 +88,7 @@ def task_defaults(env_id: str, preset: str = "task", **fields: Any) -> TrainConf
 
 def merge_env_kwargs(base: dict[str, Any] | str, extra: dict[str, Any] | str) -> str:
     """JSON of `base` with the keys of `extra` put over it (either may be a JSON string)."""
-    merged = dict(_as_dict(base, "preset"))
-    merged.update(_as_dict(extra, "--env-kwargs"))
-    return json.dumps(merged)
-
-
-def _as_dict(value: dict[str, Any] | str, what: str) -> dict[str, Any]:
-    if isinstance(value, dict):
-        return value
-    try:
-        parsed = json.loads(value)
-    except json.JSONDecodeError as err:
-        raise ValueError(f"{what} {value!r} is not valid JSON: {err}") from None
-    if not isinstance(parsed, dict):
-        raise ValueError(
-            f'{what} {value!r} must be a JSON object, e.g. \'{{"reward_form": "level"}}\''
-        )
-    return parsed
+    return json.dumps({**build_env_kwargs(None, None, base), **build_env_kwargs(None, None, extra)})
 
 
 def config_from_cli(argv: list[str] | None = None) -> TrainConfig:
@@ -139,3 +125,18 @@ def peek_env_and_preset(argv: list[str], default_env: str = TrainConfig.env_id) 
     if known.preset not in PRESETS:
         raise ValueError(f"--preset {known.preset!r} is not one of {', '.join(PRESETS)}")
     return known.env_id, known.preset
+
+
+def benchmark_cli(cls: type[ArgsT]) -> ArgsT:
+    """tyro.cli of a benchmark script's Args (fields env_id, preset, algo) over the defaults of
+    the --env-id and --preset it is given, so its `--help` and runs use the task's settings."""
+    import sys
+
+    import tyro
+
+    try:
+        env_id, preset = peek_env_and_preset(sys.argv[1:], cls.env_id)
+    except ValueError as err:
+        raise SystemExit(f"error: {err}") from None
+    default = cls(env_id=env_id, preset=preset, algo=task_defaults(env_id, preset).algo)
+    return tyro.cli(cls, default=default)

@@ -78,6 +78,10 @@ def test_train_help_lists_flags_with_their_docstrings() -> None:
     [
         (["--env-id", "HybridToyReech-v0"], "Did you mean: HybridToyReach-v0"),
         (["--algorithm", "td4"], "known algorithms: adsac, ddpg, hyacc, hybrid_sac, hybrid_td3"),
+        # Read before the task's defaults are built (hybrid_agents/training/presets.py).
+        (["--preset", "paper"], "--preset 'paper' is not one of task, none"),
+        (["--env-kwargs", "[1, 2]"], "must be a JSON object"),
+        (["--env-kwargs", "{bad"], "is not valid JSON"),
     ],
 )
 def test_train_bad_input_exits_2_and_writes_nothing(

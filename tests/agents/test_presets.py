@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from hybrid_agents import evaluate, train
+from hybrid_agents import evaluate
 from hybrid_agents.envs.vector import scoring_env_kwargs
 from hybrid_agents.experiments.grids import PROFILES
 from hybrid_agents.experiments.trials import Trial, train_config
@@ -83,24 +83,6 @@ def test_preset_none_gives_the_class_defaults_for_pick() -> None:
 def test_the_pybullet_twin_gets_its_tasks_preset() -> None:
     twin = task_defaults("pybullet/HybridPick-v1")
     assert twin.replay_ratio == 0.5 and "terminate_on" in json.loads(twin.env_kwargs)
-
-
-@pytest.mark.parametrize(
-    ("args", "message"),
-    [
-        (["--preset", "paper"], "--preset 'paper' is not one of task, none"),
-        (["--env-kwargs", "[1, 2]"], "must be a JSON object"),
-        (["--env-kwargs", "{bad"], "is not valid JSON"),
-    ],
-)
-def test_bad_preset_or_env_kwargs_exit_2_and_write_nothing(
-    tmp_path: Path, capsys: pytest.CaptureFixture, args: list[str], message: str
-) -> None:
-    run_dir = tmp_path / "run"
-    code = train.main(["--env-id", "HybridPick-v1", "--run-dir", str(run_dir), *args])
-    assert code == 2
-    assert message in capsys.readouterr().err
-    assert not run_dir.exists()
 
 
 def test_experiment_trials_start_from_the_task_preset(tmp_path: Path) -> None:
