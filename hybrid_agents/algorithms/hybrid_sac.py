@@ -132,12 +132,19 @@ class HybridSAC:
         self, obs: torch.Tensor, deterministic: bool = False
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Deterministic: (argmax pi_d, tanh(mean)). Exploring: a sample of the policy."""
-        logits, mean, log_std = self.actor(obs)
         if deterministic:
+            logits, mean, _ = self.actor(obs)
             return logits.argmax(-1), torch.tanh(mean)
-        a_d = torch.multinomial(F.softmax(logits, -1), 1, generator=self.generator).squeeze(-1)
-        a_c, _ = squashed_gaussian(mean, log_std, self._randn(mean.shape))
+        a_d, a_c, _ = self._explore(obs)
         return a_d, a_c
+
+    def _explore(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """A sample of the policy, a_d ~ pi_d and a_c ~ pi_c, with pi_d(.|s) itself [N, K]."""
+        logits, mean, log_std = self.actor(obs)
+        probs = F.softmax(logits, -1)
+        a_d = torch.multinomial(probs, 1, generator=self.generator).squeeze(-1)
+        a_c, _ = squashed_gaussian(mean, log_std, self._randn(mean.shape))
+        return a_d, a_c, probs
 
     def q_values(self, obs: torch.Tensor, a_c: torch.Tensor, a_d: torch.Tensor) -> torch.Tensor:
         """Q_i(s, a_c, a_d) of every critic: [E, B]."""

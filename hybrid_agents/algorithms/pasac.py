@@ -30,7 +30,7 @@ import torch
 from torch.nn import functional as F
 
 from hybrid_agents.algorithms.hybrid_sac import HybridSAC, PolicyLoss
-from hybrid_agents.algorithms.networks import CriticEnsemble, squashed_gaussian
+from hybrid_agents.algorithms.networks import CriticEnsemble
 from hybrid_agents.training.buffer import ReplayBufferSamples, mode_inputs_of
 
 
@@ -64,11 +64,7 @@ class PASAC(HybridSAC):
         self, obs: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """The exploring action, a_d ~ p and a_c ~ pi_c, with p itself for the replay buffer."""
-        logits, mean, log_std = self.actor(obs)
-        probs = F.softmax(logits, -1)
-        a_d = torch.multinomial(probs, 1, generator=self.generator).squeeze(-1)
-        a_c, _ = squashed_gaussian(mean, log_std, self._randn(mean.shape))
-        return a_d, a_c, probs
+        return self._explore(obs)
 
     def warmup_mode_inputs(self, a_d: torch.Tensor) -> torch.Tensor:
         """The warm-up draws its modes uniformly: p_b = 1/K."""

@@ -28,11 +28,18 @@ class ReplayBufferSamples(NamedTuple):
     mode_inputs: torch.Tensor | None = None  # [B, K] float32 in [0, 1]; None = one-hot(a_d)
 
 
+def one_hot_modes(a_d: torch.Tensor, num_modes: int) -> torch.Tensor:
+    """[N, K] float32 one-hot rows of the modes taken: the discrete output of every algorithm
+    whose critic takes the mode itself (and of demonstrations, and of buffers saved before the
+    outputs were recorded)."""
+    return torch.nn.functional.one_hot(a_d.long(), num_modes).float()
+
+
 def mode_inputs_of(batch: ReplayBufferSamples, num_modes: int) -> torch.Tensor:
     """The batch's recorded discrete outputs, or one-hot(a_d) for a batch built without them."""
     if batch.mode_inputs is not None:
         return batch.mode_inputs
-    return torch.nn.functional.one_hot(batch.actions_discrete.long(), num_modes).float()
+    return one_hot_modes(batch.actions_discrete, num_modes)
 
 
 class ReplayBuffer:
@@ -80,7 +87,7 @@ class ReplayBuffer:
         self.rewards[idx] = reward.to(self.device, torch.float32)
         self.terminations[idx] = terminated.to(self.device, torch.float32)
         if mode_inputs is None:
-            mode_inputs = torch.nn.functional.one_hot(a_d.long(), self.num_modes)
+            mode_inputs = one_hot_modes(a_d, self.num_modes)
         self.mode_inputs[idx] = mode_inputs.to(self.device, torch.float32)
         self.position = (self.position + n) % self.capacity
         self.size = min(self.size + n, self.capacity)
@@ -120,9 +127,9 @@ class ReplayBuffer:
         n = state["size"]
         for name in ReplayBufferSamples._fields:
             if name == "mode_inputs" and name not in state:  # saved before they were recorded
-                self.mode_inputs[:n] = torch.nn.functional.one_hot(
-                    state["actions_discrete"].long(), self.num_modes
-                ).to(self.device, torch.float32)
+                self.mode_inputs[:n] = one_hot_modes(state["actions_discrete"], self.num_modes).to(
+                    self.device
+                )
                 continue
             getattr(self, name)[:n] = state[name].to(self.device)
         self.position, self.size = state["position"], n
