@@ -23,6 +23,7 @@ returns cleanly (the summary says ``interrupted``), so rerunning the command res
 
 from __future__ import annotations
 
+import time
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -205,7 +206,9 @@ def _loop(run: _Run) -> None:
     while counters["env_steps"] < config.total_env_steps:
         # collect
         a_d, a_c, mode_inputs = _exploration_action(run, obs)
+        started = time.perf_counter()
         step = envs.step(a_d, a_c)
+        window.env_seconds += time.perf_counter() - started
         run.buffer.add(obs, a_c, a_d, step.reward, step.next_obs, step.terminated, mode_inputs)
         done = step.terminated | step.truncated
         if returns is not None:
@@ -223,6 +226,7 @@ def _loop(run: _Run) -> None:
         # update: replay_ratio gradient steps per collected transition
         if counters["env_steps"] >= config.learning_starts and len(run.buffer) >= run.min_buffer:
             update_debt += envs.num_envs * config.replay_ratio
+            started = time.perf_counter()
             while update_debt >= 1.0:
                 raw = mixed_batch(
                     run.buffer, run.demos, config.batch_size, config.demo_ratio, run.sampler
@@ -233,6 +237,7 @@ def _loop(run: _Run) -> None:
                 counters["updates"] += 1
                 window.updates += 1
                 update_debt -= 1.0
+            window.update_seconds += time.perf_counter() - started
 
         if (
             returns is not None

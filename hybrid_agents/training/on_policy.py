@@ -28,6 +28,7 @@ uninterrupted one.
 from __future__ import annotations
 
 import math
+import time
 import warnings
 from collections import deque
 from dataclasses import dataclass, field, fields
@@ -132,7 +133,9 @@ def _loop(run: _Run) -> None:
             # collect
             norm_obs = normalizer.normalize(obs)
             policy = algorithm.explore(norm_obs)
+            started = time.perf_counter()
             step = envs.step(policy.a_d, policy.a_c.clamp(-1.0, 1.0))
+            window.env_seconds += time.perf_counter() - started
             bootstrap = step.truncated & ~step.terminated
             final_value = torch.zeros_like(step.reward)
             if bootstrap.any():
@@ -157,9 +160,11 @@ def _loop(run: _Run) -> None:
 
         # update: every epoch of this rollout
         updates_before = algorithm.num_updates
+        started = time.perf_counter()
         last_value = algorithm.value(normalizer.normalize(obs))
         for name, value in algorithm.update(run.rollout.samples(last_value)).items():
             window.losses.setdefault(name, []).append(value)
+        window.update_seconds += time.perf_counter() - started
         counters["updates"] += algorithm.num_updates - updates_before
         window.updates += algorithm.num_updates - updates_before
 

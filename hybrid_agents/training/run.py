@@ -332,6 +332,10 @@ class Window:
     updates: int = 0
     episodes: list[Any] = field(default_factory=list)
     losses: dict[str, list[float]] = field(default_factory=dict)
+    env_seconds: float = 0.0
+    """Wall time spent in the training envs' steps (the simulator, its checks and rewards)."""
+    update_seconds: float = 0.0
+    """Wall time spent in gradient updates (sampling, normalising and the algorithm's update)."""
 
 
 def log_window(run: Run, window: Window, extra: dict[str, float] | None = None) -> None:
@@ -340,6 +344,10 @@ def log_window(run: Run, window: Window, extra: dict[str, float] | None = None) 
     metrics = {
         "time/env_steps_per_s": window.steps / elapsed,
         "time/updates_per_s": window.updates / elapsed,
+        # Where the window's wall time went; the rest is acting, the replay buffer, logging
+        # and the periodic evaluations and checkpoints.
+        "time/env_fraction": window.env_seconds / elapsed,
+        "time/update_fraction": window.update_seconds / elapsed,
         "train/episodes": run.counters["episodes"],
         "train/updates": run.counters["updates"],
         **(extra or {}),

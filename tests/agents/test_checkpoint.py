@@ -57,6 +57,17 @@ def test_run_folder_layout(trained_run: Path) -> None:
     assert namespaces == {"train", "eval", "losses", "time"}
 
 
+def test_time_split_is_logged(trained_run: Path) -> None:
+    """Every log window says which share of its wall time the env steps and the updates took;
+    the updates start after the warm-up, so the first window has none."""
+    rows = [r for r in csv.DictReader(open(trained_run / "metrics.csv"))]
+    env = [float(r["value"]) for r in rows if r["name"] == "time/env_fraction"]
+    update = [float(r["value"]) for r in rows if r["name"] == "time/update_fraction"]
+    assert env and len(env) == len(update)
+    assert all(0.0 < e < 1.0 and 0.0 <= u < 1.0 and e + u <= 1.0 for e, u in zip(env, update))
+    assert max(update) > 0.0
+
+
 def test_checkpoint_contents(trained_run: Path) -> None:
     checkpoint = load_checkpoint(trained_run)  # a run folder resolves to checkpoints/last.pt
     assert set(REQUIRED_KEYS) <= set(checkpoint)

@@ -257,6 +257,8 @@ def test_resume_continues_to_the_same_step_count(tmp_path: Path, form: str) -> N
         str(p.relative_to(run)) for p in run.rglob("*")
     }
     rows_before = list(csv.DictReader(open(run / CSV_NAME)))
+    split = [float(r["value"]) for r in rows_before if r["name"] == "time/update_fraction"]
+    assert split and all(0.0 < u < 1.0 for u in split)  # every window held a rollout's update
     # 160 is not a multiple of the 64-step rollout: the last rollout is cut to end there.
     summary = train(hyppo_config(run, env_kwargs=env_kwargs, total_env_steps=256 + 160))
     assert summary["env_steps"] == 416 and summary["updates"] == 32 + 3 * 2 * 4
