@@ -81,7 +81,9 @@ def estimation_bias(
         returns = discounted_returns(rewards, gamma)
         steps_left = len(rewards) - np.arange(len(rewards))  # T - t
         tail_weight = np.zeros(len(rewards)) if trace.terminated else gamma**steps_left
-        complete = tail_weight <= tail_tolerance
+        # A relative slack of 1e-9: gamma^k that equals the tolerance up to rounding counts as
+        # exact (numpy's correctly rounded 0.1**2 is 0.010000000000000002, above 0.01).
+        complete = tail_weight <= tail_tolerance * (1.0 + 1e-9)
         exact_q.append(q[complete])
         exact_g.append(returns[complete])
         excluded += int((~complete).sum())
