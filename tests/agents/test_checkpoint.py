@@ -60,7 +60,7 @@ def test_run_folder_layout(trained_run: Path) -> None:
 def test_time_split_is_logged(trained_run: Path) -> None:
     """Every log window says which share of its wall time the env steps and the updates took;
     the updates start after the warm-up, so the first window has none."""
-    rows = [r for r in csv.DictReader(open(trained_run / "metrics.csv"))]
+    rows = list(csv.DictReader(open(trained_run / "metrics.csv")))
     env = [float(r["value"]) for r in rows if r["name"] == "time/env_fraction"]
     update = [float(r["value"]) for r in rows if r["name"] == "time/update_fraction"]
     assert env and len(env) == len(update)
