@@ -40,6 +40,11 @@ class AlgorithmConfig:
     mode, drawn with probability discrete_epsilon, is held for a uniform 1..N steps in that env
     (1: a fresh draw every step). A suction that must stay on through an approach is found far
     more often when its exploration comes in runs."""
+    hold_extension_steps: int = 0
+    """With mode_hold_steps > 1 and the trainer's ``--hold-extension-flag``: when that flag rises
+    in an env during one of its exploratory runs, the run goes on for a uniform 1..N more steps
+    (0: never). An exploratory suction-on that attaches then tries a carry instead of dropping
+    the object when its short run ends, so the critics see what an attach is worth."""
     min_mode_probability: float | None = 0.01
     """Hybrid TD3 family: the actor's logits are bounded so that, when one mode dominates, each
     other mode keeps this probability (a softmax head cannot saturate onto one mode and lose

@@ -89,6 +89,10 @@ class HybridTD3:
         # Per-env runs of exploratory modes (mode_hold_steps > 1), created at the first act().
         self._held_steps: torch.Tensor | None = None
         self._held_mode: torch.Tensor | None = None
+        self._exploring: torch.Tensor | None = None
+        """Which envs took an exploratory held mode at the last act() (for extend_holds)."""
+        self._flag: torch.Tensor | None = None
+        """The extension flag of each env at the last extend_holds() (its rising edge counts)."""
 
     # -- acting ---------------------------------------------------------------------------
 
@@ -122,8 +126,29 @@ class HybridTD3:
         self._held_mode = torch.where(start, draw, self._held_mode)
         self._held_steps = torch.where(start, length, self._held_steps)
         exploring = self._held_steps > 0
+        self._exploring = exploring
         self._held_steps = (self._held_steps - 1).clamp(min=0)
         return torch.where(exploring, self._held_mode, greedy)
+
+    def extend_holds(self, flag: torch.Tensor, episode_over: torch.Tensor) -> float:
+        """Go on with an exploratory run for 1..hold_extension_steps more steps in each env whose
+        `flag` (bool [N], the state the last action reached) rose during that run; an env whose
+        episode is over starts its next one with the flag down and no run. Returns how many
+        runs were extended."""
+        n, extra = flag.shape[0], self.config.hold_extension_steps
+        if extra <= 0 or self._exploring is None or self._exploring.shape[0] != n:
+            return 0.0
+        flag = flag.to(self.device, torch.bool)
+        over = episode_over.to(self.device, torch.bool)
+        previous = self._flag if self._flag is not None else torch.zeros_like(flag)
+        rose = flag & ~previous & self._exploring & ~over
+        length = torch.randint(1, extra + 1, (n,), generator=self.generator, device=self.device)
+        self._held_steps = torch.where(
+            rose, torch.maximum(self._held_steps, length), self._held_steps
+        )
+        self._held_steps = torch.where(over, torch.zeros_like(self._held_steps), self._held_steps)
+        self._flag = flag & ~over
+        return float(rose.sum())
 
     @torch.no_grad()
     def predict_q(self, obs: torch.Tensor, a_c: torch.Tensor, a_d: torch.Tensor) -> torch.Tensor:

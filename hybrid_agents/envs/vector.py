@@ -393,6 +393,15 @@ class HybridVectorEnv:
                 out = np.where(valid, values, out)
         return out
 
+    def info_flag(self, key: str) -> torch.Tensor:
+        """bool [N]: an info flag of the last step as the envs now stand (an env that just reset
+        reports its new episode's first state)."""
+        values = self._per_env(self.last_infos, key, np.zeros(self.num_envs, dtype=bool))
+        if values is None:
+            flags = sorted(k for k in self.last_infos if not k.startswith("_"))
+            raise KeyError(f"the env reports no info {key!r}; it reports: {', '.join(flags)}")
+        return torch.as_tensor(values.astype(bool), device=self.device)
+
     def step(self, a_d: torch.Tensor, a_c: torch.Tensor) -> VectorStep:
         action = self.spec.to_env(a_d, a_c, as_numpy=self.backend == "gymnasium")
         obs, reward, terminated, truncated, infos = self.env.step(action)

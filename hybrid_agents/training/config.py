@@ -62,6 +62,11 @@ class TrainConfig:
     """Run folder; default {runs_root}/{env}__{algorithm}__{seed}__{time}. An existing run folder is resumed from its last checkpoint."""
     runs_root: str = "runs"
     """Parent folder of the default run folders."""
+    hold_extension_flag: str = ""
+    """A boolean ``info`` key (e.g. ``stage_attached``) whose rising edge during an exploratory
+    mode run extends that run by 1..``algo.hold_extension_steps`` steps ("": off). Only the
+    Hybrid TD3 family holds exploratory modes in runs (``algo.mode_hold_steps`` > 1); the other
+    algorithms ignore it, as they ignore ``algo.mode_hold_steps``."""
     demo_episodes: int = 0
     """Scripted-expert episodes played into the replay buffer before training (robot tasks only;
     beyond the paper)."""

@@ -199,6 +199,10 @@ def _loop(run: _Run) -> None:
     returns = (
         RecentReturns(envs.num_envs, config.algo.gamma, config.algo.acc_window) if adapt else None
     )
+    # Held exploratory runs extended on an info flag (the Hybrid TD3 family; others have no runs).
+    extend = getattr(agent.algorithm, "extend_holds", None)
+    held = config.hold_extension_flag and config.algo.hold_extension_steps > 0
+    extend = extend if held and config.algo.mode_hold_steps > 1 else None
     update_debt = 0.0
     window = Window()
     progress = progress_bar(config, counters["env_steps"])
@@ -216,6 +220,10 @@ def _loop(run: _Run) -> None:
         if config.normalize_observations:
             agent.normalizer.update(torch.cat([step.next_obs, step.obs[done]]))
         obs = step.obs
+        if extend is not None:  # the flag is read from the first step on: a wrong key fails at once
+            flag = envs.info_flag(config.hold_extension_flag)
+            if counters["env_steps"] >= config.learning_starts:
+                window.losses.setdefault("train/hold_extensions", []).append(extend(flag, done))
         before = counters["env_steps"]
         counters["env_steps"] += envs.num_envs
         counters["episodes"] += len(step.episodes)

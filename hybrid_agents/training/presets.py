@@ -3,8 +3,9 @@
 `TrainConfig()`'s own defaults are the ones Reach and the toy envs learn with (one update per
 env step, learning rates 1e-3). Pick, Move and Put learn with others (docs/benchmarks.md,
 "Multi-stage tasks"): half an update per env step, learning rates 3e-4, LayerNorm critics,
-modes held for 10 steps, the level reward form, and contacts penalised instead of ending the
-episode (ending it made a crash the cheapest early return, the "crash attractor").
+exploratory modes held for 1..10 steps (1..50 more once an exploratory suction-on attaches),
+the level reward form, and contacts penalised instead of ending the episode (ending it made a
+crash the cheapest early return, the "crash attractor").
 
 `task_defaults(env_id)` is the config the trainer starts from for an env id (`--preset task`,
 the default); every flag given on the command line overrides its field, and `--env-kwargs` is
@@ -30,6 +31,7 @@ MULTI_STAGE: dict[str, Any] = {
     "eval_interval": 25_000,
     "eval_episodes": 20,
     "checkpoint_interval": 25_000,
+    "hold_extension_flag": "stage_attached",
     "env_kwargs": {
         "reward_form": "level",
         "reward_weights": {"approach": 1, "transport": 2, "jerk": 5},
@@ -41,6 +43,7 @@ MULTI_STAGE: dict[str, Any] = {
         "critic_layer_norm": True,
         "mode_hold_steps": 10,
         "discrete_epsilon": 0.1,
+        "hold_extension_steps": 50,
     },
 }
 """Pick, Move and Put: the settings of the Pick runs in docs/benchmarks.md."""

@@ -66,6 +66,7 @@ def validate_train_config(config: TrainConfig) -> None:
         ("algo.exploration-noise", a.exploration_noise, 0, inf, False, True, False),
         ("algo.discrete-epsilon", a.discrete_epsilon, 0, 1, False, False, False),
         ("algo.mode-hold-steps", a.mode_hold_steps, 1, inf, False, False, True),
+        ("algo.hold-extension-steps", a.hold_extension_steps, 0, inf, False, False, True),
         ("algo.alpha-lr", a.alpha_lr, 0, inf, True, True, False),
         ("algo.initial-alpha", a.initial_alpha, 0, inf, False, True, False),
         (

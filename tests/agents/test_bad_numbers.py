@@ -28,6 +28,7 @@ BAD = [
         ["--demo-ratio", "1.0", "--demo-episodes", "2"],
         r"--demo-ratio 1.0 is outside the allowed range \[0, 1\)",
     ),
+    (["--algo.hold-extension-steps", "-1"], r"--algo.hold-extension-steps -1 is outside"),
 ]
 
 

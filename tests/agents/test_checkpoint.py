@@ -226,3 +226,24 @@ def test_cli_reports_a_failed_write_in_one_line(
     assert capsys.readouterr().err == (
         "error: could not write runs/x/metrics.csv: No space left on device\n"
     )
+
+
+def test_hold_extension_reads_its_flag_from_the_env(tmp_path: Path) -> None:
+    """--hold-extension-flag: a flag the env reports trains; one it does not report fails at
+    the first step with the keys it does report; an algorithm without held runs ignores it."""
+    algo = AlgorithmConfig(hidden_sizes=(32, 32), mode_hold_steps=3, hold_extension_steps=5)
+    summary = train(tiny_config(tmp_path / "ok", hold_extension_flag="success", algo=algo))
+    assert summary["env_steps"] == 300
+    assert "train/hold_extensions" in _metric_names(tmp_path / "ok")  # the loop asked the agent
+    with pytest.raises(KeyError, match=r"no info 'stage_attached'; it reports: .*success"):
+        train(tiny_config(tmp_path / "bad", hold_extension_flag="stage_attached", algo=algo))
+    other = tiny_config(
+        tmp_path / "mpdqn", algorithm="mpdqn", hold_extension_flag="stage_attached", algo=algo
+    )
+    assert train(other)["env_steps"] == 300
+    assert "train/hold_extensions" not in _metric_names(tmp_path / "mpdqn")
+
+
+def _metric_names(run_dir: Path) -> set[str]:
+    with open(run_dir / "metrics.csv") as f:
+        return {row["name"] for row in csv.DictReader(f)}

@@ -372,3 +372,26 @@ def test_held_exploration_comes_in_runs_and_resumes_exactly() -> None:
     twin.load_state_dict(held.state_dict())
     for _ in range(5):
         torch.testing.assert_close(twin.act(obs)[0], held.act(obs)[0], rtol=0, atol=0)
+
+
+def test_a_rising_flag_extends_the_exploratory_run_it_happened_in() -> None:
+    """hold_extension_steps M: the envs whose flag rose during an exploratory run keep that
+    mode for 1..M more steps; a flag that stays up does not extend again, and an episode's
+    end drops the run."""
+    n = 64
+    obs = torch.randn(n, OBS_DIM)
+    algo = make_algorithm(
+        HybridTD3, SPACES["K3_tuple"], discrete_epsilon=1.0, mode_hold_steps=2,
+        hold_extension_steps=40,
+    )  # fmt: skip
+    first = algo.act(obs)[0]
+    flag = torch.arange(n) < n // 2
+    algo.extend_holds(flag, torch.zeros(n, dtype=torch.bool))
+    kept = torch.stack([algo.act(obs)[0] == first for _ in range(8)]).float().mean(0)
+    assert kept[flag].mean() > 0.85  # extended by ~20 steps on average
+    assert kept[~flag].mean() < 0.5  # runs of 1..2 steps, then fresh uniform draws
+    steps = algo._held_steps.clone()
+    algo.extend_holds(flag, torch.zeros(n, dtype=torch.bool))  # still up: no second extension
+    assert (algo._held_steps <= steps).all()
+    algo.extend_holds(flag, torch.ones(n, dtype=torch.bool))  # every episode ended
+    assert (algo._held_steps == 0).all() and not algo._flag.any()
