@@ -19,6 +19,7 @@ this file (optimisers, delays, Polyak averaging, checkpoints) is shared by them.
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import replace
 from typing import Any, ClassVar
 
@@ -93,6 +94,8 @@ class HybridTD3:
         """Which envs took an exploratory held mode at the last act() (for extend_holds)."""
         self._flag: torch.Tensor | None = None
         """The extension flag of each env at the last extend_holds() (its rising edge counts)."""
+        self._noise: torch.Tensor | None = None
+        """The correlated exploration noise of each env (exploration_noise_correlation > 0)."""
 
     # -- acting ---------------------------------------------------------------------------
 
@@ -105,8 +108,22 @@ class HybridTD3:
         if deterministic:
             return logits.argmax(-1), a_c
         a_d = self._explore_modes(logits)
-        noise = self._randn(a_c.shape) * self.config.exploration_noise
-        return a_d, (a_c + noise).clamp(-1.0, 1.0)
+        return a_d, (a_c + self._exploration_noise(a_c.shape)).clamp(-1.0, 1.0)
+
+    def _exploration_noise(self, shape: torch.Size) -> torch.Tensor:
+        """N(0, sigma^2) per step, or with exploration_noise_correlation rho > 0 an AR(1) process
+        per env, e_t = rho e_(t-1) + sqrt(1 - rho^2) N(0, sigma^2) (a discretised
+        Ornstein-Uhlenbeck process with the same stationary std), so joint-velocity noise moves
+        the arm away from where a frozen policy keeps it instead of averaging out."""
+        white = self._randn(shape) * self.config.exploration_noise
+        rho = self.config.exploration_noise_correlation
+        if rho <= 0.0:
+            return white
+        if self._noise is None or self._noise.shape != white.shape:
+            self._noise = white  # start from the stationary law
+        else:
+            self._noise = rho * self._noise + math.sqrt(1.0 - rho * rho) * white
+        return self._noise
 
     def _explore_modes(self, logits: torch.Tensor) -> torch.Tensor:
         """a_d ~ (1 - eps) pi_d + eps uniform; with mode_hold_steps N > 1 an exploratory draw
@@ -246,6 +263,7 @@ class HybridTD3:
                 if self._held_steps is not None
                 else {}
             ),
+            **({"exploration_noise": self._noise} if self._noise is not None else {}),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -263,6 +281,8 @@ class HybridTD3:
         if "held_steps" in state:
             self._held_steps = state["held_steps"].to(self.device)
             self._held_mode = state["held_mode"].to(self.device)
+        if "exploration_noise" in state:
+            self._noise = state["exploration_noise"].to(self.device)
         # The config, not the saved optimiser state, decides the learning rates of a resumed run.
         for optimizer, lr in (
             (self.actor_optimizer, self.config.actor_lr),

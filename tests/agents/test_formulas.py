@@ -374,6 +374,34 @@ def test_held_exploration_comes_in_runs_and_resumes_exactly() -> None:
         torch.testing.assert_close(twin.act(obs)[0], held.act(obs)[0], rtol=0, atol=0)
 
 
+def test_correlated_exploration_noise_is_ar1_with_the_same_std_and_resumes() -> None:
+    """exploration_noise_correlation rho: a_c noise e_t = rho e_(t-1) + sqrt(1 - rho^2) sigma xi_t,
+    so its std stays sigma while its lag-1 correlation is rho (white noise: about 0)."""
+    n, sigma, rho = 4096, 0.1, 0.8
+    obs = torch.zeros(n, OBS_DIM)
+
+    def noise_series(**kwargs) -> tuple[HybridTD3, torch.Tensor]:
+        algo = make_algorithm(HybridTD3, SPACES["K3_tuple"], exploration_noise=sigma, **kwargs)
+        mean = algo.act(obs, deterministic=True)[1]
+        series = torch.stack([algo.act(obs)[1] - mean for _ in range(12)])
+        return algo, series
+
+    def lag1(series: torch.Tensor) -> float:
+        a, b = series[:-1].flatten(), series[1:].flatten()
+        return float(torch.corrcoef(torch.stack([a, b]))[0, 1])
+
+    # The actor's mean sits well inside [-1, 1] at obs 0, so the clamp hardly touches the noise.
+    algo, series = noise_series(exploration_noise_correlation=rho)
+    assert abs(float(series.std()) - sigma) < 0.01
+    assert abs(lag1(series) - rho) < 0.03
+    assert abs(lag1(noise_series()[1])) < 0.03
+    twin = make_algorithm(
+        HybridTD3, SPACES["K3_tuple"], exploration_noise=sigma, exploration_noise_correlation=rho
+    )
+    twin.load_state_dict(algo.state_dict())
+    torch.testing.assert_close(twin.act(obs)[1], algo.act(obs)[1], rtol=0, atol=0)
+
+
 def test_a_rising_flag_extends_the_exploratory_run_it_happened_in() -> None:
     """hold_extension_steps M: the envs whose flag rose during an exploratory run keep that
     mode for 1..M more steps; a flag that stays up does not extend again, and an episode's
