@@ -34,8 +34,8 @@ class AlgorithmConfig:
     exploration_noise: float = 0.1
     """Std of the Gaussian noise added to a_c while collecting (in [-1, 1] units)."""
     exploration_noise_correlation: float = 0.0
-    """Hybrid TD3 family: step-to-step correlation rho in [0, 1) of that noise in each env (0:
-    independent draws). With rho > 0 it is an AR(1) process of the same std, so over n steps
+    """Hybrid TD3, td3_greedy, ddpg, HyDARC and HyDATD3: step-to-step correlation rho in [0, 1)
+    of that noise in each env (0: independent draws; TD3AQ and TSMPDQN explore their own way). With rho > 0 it is an AR(1) process of the same std, so over n steps
     of joint-velocity control it moves the arm ~sqrt((1 + rho) / (1 - rho)) times further."""
     discrete_epsilon: float = 0.05
     """Epsilon floor of the exploration over modes: a_d ~ (1 - eps) pi_d + eps uniform."""

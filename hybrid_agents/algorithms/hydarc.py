@@ -106,7 +106,7 @@ class HyDARC(HybridTD3):
         logits, a_c = torch.where(first, logits_1, logits_2), torch.where(first, mu_1, mu_2)
         if deterministic:
             return logits.argmax(-1), a_c
-        noise = self._randn(a_c.shape) * self.config.exploration_noise
+        noise = self._exploration_noise(a_c.shape)  # drawn before the modes, as it always was
         return self._explore_modes(logits), (a_c + noise).clamp(-1.0, 1.0)
 
     @torch.no_grad()

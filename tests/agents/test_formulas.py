@@ -11,7 +11,7 @@ import pytest
 import torch
 from gymnasium import spaces
 
-from hybrid_agents.algorithms import DDPG, AlgorithmConfig, HybridTD3, TD3Greedy
+from hybrid_agents.algorithms import DDPG, AlgorithmConfig, HybridTD3, HyDARC, TD3Greedy
 from hybrid_agents.envs.spaces import HybridActionSpec
 from hybrid_agents.training.buffer import ReplayBufferSamples
 
@@ -374,14 +374,15 @@ def test_held_exploration_comes_in_runs_and_resumes_exactly() -> None:
         torch.testing.assert_close(twin.act(obs)[0], held.act(obs)[0], rtol=0, atol=0)
 
 
-def test_correlated_exploration_noise_is_ar1_with_the_same_std_and_resumes() -> None:
+@pytest.mark.parametrize("cls", [HybridTD3, HyDARC])
+def test_correlated_exploration_noise_is_ar1_with_the_same_std_and_resumes(cls) -> None:
     """exploration_noise_correlation rho: a_c noise e_t = rho e_(t-1) + sqrt(1 - rho^2) sigma xi_t,
     so its std stays sigma while its lag-1 correlation is rho (white noise: about 0)."""
     n, sigma, rho = 4096, 0.1, 0.8
     obs = torch.zeros(n, OBS_DIM)
 
     def noise_series(**kwargs) -> tuple[HybridTD3, torch.Tensor]:
-        algo = make_algorithm(HybridTD3, SPACES["K3_tuple"], exploration_noise=sigma, **kwargs)
+        algo = make_algorithm(cls, SPACES["K3_tuple"], exploration_noise=sigma, **kwargs)
         mean = algo.act(obs, deterministic=True)[1]
         series = torch.stack([algo.act(obs)[1] - mean for _ in range(12)])
         return algo, series
@@ -396,7 +397,7 @@ def test_correlated_exploration_noise_is_ar1_with_the_same_std_and_resumes() -> 
     assert abs(lag1(series) - rho) < 0.03
     assert abs(lag1(noise_series()[1])) < 0.03
     twin = make_algorithm(
-        HybridTD3, SPACES["K3_tuple"], exploration_noise=sigma, exploration_noise_correlation=rho
+        cls, SPACES["K3_tuple"], exploration_noise=sigma, exploration_noise_correlation=rho
     )
     twin.load_state_dict(algo.state_dict())
     torch.testing.assert_close(twin.act(obs)[1], algo.act(obs)[1], rtol=0, atol=0)
