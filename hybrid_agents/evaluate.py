@@ -254,6 +254,9 @@ def main(argv: list[str] | None = None) -> int:
         print(
             "episodes ended by: " + ", ".join(f"{k} {v:.0%}" for k, v in report["outcomes"].items())
         )
+    if report.get("mode_fractions"):
+        shares = ", ".join(f"{k} {v:.0%}" for k, v in report["mode_fractions"].items())
+        print(f"steps per discrete mode: {shares}")
     print(f"wrote {report['output']}")
     return 0
 

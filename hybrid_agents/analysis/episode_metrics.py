@@ -1,5 +1,5 @@
 """What a batch of finished episodes says beyond its return: the stage funnel, the reward
-terms, how episodes ended and the success per target category.
+terms, how episodes ended, the share of each discrete mode and the success per target category.
 
 The funnel is the fraction of episodes that reached each stage of the task (the env's
 ``info["stage_*"]`` flags, in the task's order: approached, attached, carried, near_goal,
@@ -65,12 +65,23 @@ def success_by_category(episodes: Sequence[Any]) -> dict[str, tuple[int, int]]:
     return {name: (s, n) for name, (s, n) in sorted(counts.items())}
 
 
+def mode_fractions(episodes: Sequence[Any]) -> dict[int, float]:
+    """Mode k -> the mean over episodes of the share of steps that took it; empty for episodes
+    that did not record their modes."""
+    rows = [_field(e, "mode_fractions") for e in episodes if _has(e, "mode_fractions")]
+    rows = [r for r in rows if r]
+    if not rows:
+        return {}
+    return {k: sum(r[k] for r in rows) / len(rows) for k in range(len(rows[0]))}
+
+
 def summary_metrics(episodes: Sequence[Any], prefix: str) -> dict[str, float]:
-    """Funnel, outcomes and reward terms as logger metrics: ``{prefix}funnel/{stage}``,
-    ``{prefix}outcome/{name}``, ``{prefix}reward_terms/{term}``."""
+    """Funnel, outcomes, reward terms and modes as logger metrics: ``{prefix}funnel/{stage}``,
+    ``{prefix}outcome/{name}``, ``{prefix}reward_terms/{term}``, ``{prefix}mode_fraction/{k}``."""
     if not episodes:
         return {}
     metrics = {f"{prefix}funnel/{k}": v for k, v in funnel(episodes).items()}
     metrics |= {f"{prefix}outcome/{k}": v for k, v in outcomes(episodes).items()}
     metrics |= {f"{prefix}reward_terms/{k}": v for k, v in reward_term_means(episodes).items()}
+    metrics |= {f"{prefix}mode_fraction/{k}": v for k, v in mode_fractions(episodes).items()}
     return metrics

@@ -282,6 +282,9 @@ class EpisodeStats:
     """Why it ended: "success", the env's failure name (``info["fail_reason"]`` indexing its
     ``fail_reasons``), "time_limit" (truncated) or "terminated"; None for envs without
     ``fail_reason``."""
+    mode_fractions: tuple[float, ...] = ()
+    """The share of the episode's steps that took each discrete mode (index k = mode k): where
+    a policy's mode head has settled, e.g. a suction policy that never switches on."""
 
 
 class VectorStep(NamedTuple):
@@ -326,6 +329,7 @@ class HybridVectorEnv:
         self._has_success = False
         self._stages: dict[str, np.ndarray] = {}
         self._terms: dict[str, np.ndarray] = {}
+        self._mode_counts = np.zeros((self.num_envs, self.spec.num_modes), dtype=np.int64)
         self._category_names = _env_list(env, backend, "category_names")
         self._fail_reasons = _env_list(env, backend, "fail_reasons")
         self.last_infos: dict = {}
@@ -349,6 +353,7 @@ class HybridVectorEnv:
         obs, _ = self.env.reset(seed=seed)
         self._returns[:], self._lengths[:], self._success[:] = 0.0, 0, False
         self._stages, self._terms = {}, {}
+        self._mode_counts[:] = 0
         return self._obs(obs)
 
     def _track_episode_info(self, infos: dict, done: np.ndarray) -> np.ndarray | None:
@@ -418,6 +423,8 @@ class HybridVectorEnv:
 
         self._returns += reward_t.double().cpu().numpy()
         self._lengths += 1
+        modes = a_d.reshape(self.num_envs).cpu().numpy()
+        self._mode_counts[np.arange(self.num_envs), modes] += 1
         category = self._track_episode_info(infos, done)
         fail_reason = (
             self._per_env(infos, "fail_reason", done) if self._fail_reasons is not None else None
@@ -439,9 +446,11 @@ class HybridVectorEnv:
                     {k: float(v[i]) for k, v in self._terms.items()},
                     self._category_names[int(category[i])] if category is not None else None,
                     self._outcome(i, term_np[i], fail_reason),
+                    tuple((self._mode_counts[i] / self._lengths[i]).tolist()),
                 )
             )
             self._returns[i], self._lengths[i], self._success[i] = 0.0, 0, False
+            self._mode_counts[i] = 0
             for acc in (*self._stages.values(), *self._terms.values()):
                 acc[i] = 0
         return VectorStep(obs_t, next_obs, reward_t, term, trunc, episodes)

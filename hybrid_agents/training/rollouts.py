@@ -157,11 +157,16 @@ class EvaluationResult:
     def outcomes(self) -> dict[str, float]:
         return episode_metrics.outcomes(self.episodes)
 
+    @property
+    def mode_fractions(self) -> dict[int, float]:
+        return episode_metrics.mode_fractions(self.episodes)
+
     def to_dict(self) -> dict[str, Any]:
         return asdict(self) | {
             "success_by_category": self.success_by_category,
             "funnel": self.funnel,
             "outcomes": self.outcomes,
+            "mode_fractions": self.mode_fractions,
         }
 
 
@@ -223,6 +228,7 @@ def evaluate_policy(
                     "outcome": ep.outcome,
                     "stages": ep.stages,
                     "reward_terms": ep.reward_terms,
+                    "mode_fractions": list(ep.mode_fractions),
                 }
             )
             finished[ep.env_index] += 1

@@ -36,6 +36,24 @@ def test_truncation_returns_the_real_final_observation() -> None:
     env.close()
 
 
+def test_episodes_report_the_share_of_each_mode() -> None:
+    """Counted per env and per episode, and started afresh by the next episode."""
+    env = make_vector_env(
+        "HybridToyReach-v0", 2, {"action_form": "tuple"}, vectorization="sync", max_episode_steps=4
+    )
+    env.reset(seed=0)
+    a_c = torch.zeros(2, 2)
+    # Standing still, a press (mode 1) is always outside the radius: it ends no episode.
+    for modes in ([0, 0], [0, 0], [0, 0], [0, 1]):
+        step = env.step(torch.tensor(modes), a_c)
+    shares = {e.env_index: e.mode_fractions for e in step.episodes}
+    assert shares == {0: (1.0, 0.0), 1: (0.75, 0.25)}
+    for _ in range(4):
+        step = env.step(torch.zeros(2, dtype=torch.long), a_c)
+    assert all(e.mode_fractions == (1.0, 0.0) for e in step.episodes)  # the counts were reset
+    env.close()
+
+
 def test_termination_and_success_are_reported() -> None:
     env = make_vector_env("HybridToyReach-v0", 1, {"radius": 5.0}, vectorization="sync")
     env.reset(seed=0)

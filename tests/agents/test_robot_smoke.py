@@ -60,6 +60,8 @@ def test_train_and_evaluate_hybrid_reach(robot_tasks: None, tmp_path: Path) -> N
     assert sum(c["episodes"] for c in by_category.values()) == 2
     assert {e["category"] for e in written["episodes"]} == set(by_category)
     assert set(written["funnel"]) == {"approached"}
+    assert set(written["mode_fractions"]) == {"0", "1"}  # suction off / on, steps per mode
+    assert sum(written["mode_fractions"].values()) == pytest.approx(1.0)
     assert {"reward_approach", "reward_collision"} <= {
         f"reward_{k}" for k in written["episodes"][0]["reward_terms"]
     }
