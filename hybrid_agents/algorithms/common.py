@@ -53,6 +53,12 @@ class AlgorithmConfig:
     """Hybrid TD3 family: the actor's logits are bounded so that, when one mode dominates, each
     other mode keeps this probability (a softmax head cannot saturate onto one mode and lose
     the gradient back to the others); None: the unbounded softmax head. In (0, 1/K)."""
+    logit_saturation_penalty: float = 0.0
+    """Hybrid TD3 family with bounded logits: weight of the mean squared excess of the actor's
+    pre-bound logits beyond 3 x the bound, added to the actor loss (0: off). It keeps the mode
+    head able to change its mind: without it a steady small preference saturates the head
+    (`HybridActor.logit_saturation`). Zero inside the range, so the paper's loss is unchanged
+    wherever the head is not saturating."""
     mask_inactive_parameters: bool = True
     """Per-mode blocks only: the critic sees only the parameters of the mode taken."""
     critic_layer_norm: bool = False

@@ -226,6 +226,9 @@ class HybridTD3:
         if self.num_updates % self.config.policy_delay == 0:
             self.critic.requires_grad_(False)  # the actor step must not spend time on critic grads
             actor_loss, actor_stats = self.actor_loss(batch.observations)
+            penalty, saturation = self._saturation_penalty(self.actor, batch.observations)
+            actor_loss = actor_loss + penalty
+            actor_stats |= saturation
             self.actor_optimizer.zero_grad(set_to_none=True)
             actor_loss.backward()
             self.actor_optimizer.step()
@@ -233,6 +236,19 @@ class HybridTD3:
             self._polyak_update()
             stats.update({"losses/actor_loss": actor_loss, **actor_stats})
         return {name: float(value.detach()) for name, value in stats.items()}
+
+    def _saturation_penalty(
+        self, actor: HybridActor, obs: torch.Tensor
+    ) -> tuple[torch.Tensor | float, dict[str, torch.Tensor]]:
+        """(logit_saturation_penalty x the mean squared saturation of the actor's mode logits,
+        the share of logits past the range as a statistic); (0, {}) for an unbounded head."""
+        if actor.logit_bound is None:
+            return 0.0, {}
+        weight = self.config.logit_saturation_penalty
+        with torch.set_grad_enabled(weight > 0.0 and torch.is_grad_enabled()):
+            excess = actor.logit_saturation(obs)
+        stats = {"losses/logit_saturated": (excess > 0).float().mean().detach()}
+        return (weight * excess.square().mean() if weight > 0.0 else 0.0), stats
 
     @torch.no_grad()
     def _polyak_update(self) -> None:

@@ -155,6 +155,8 @@ class HyDARC(HybridTD3):
         pair.critic.requires_grad_(False)  # the actor step must not spend time on critic grads
         logits, mu = pair.actor(obs)
         actor_loss = -self.marginal_value(pair.critic, obs, logits, mu).mean()
+        penalty, saturation = self._saturation_penalty(pair.actor, obs)
+        actor_loss = actor_loss + penalty
         pair.actor_optimizer.zero_grad(set_to_none=True)
         actor_loss.backward()
         pair.actor_optimizer.step()
@@ -171,7 +173,7 @@ class HyDARC(HybridTD3):
             "actor_loss": actor_loss, "critic_regularization": regularizer,
             "discrete_entropy": entropy,
         }  # fmt: skip
-        return {f"losses/{name}": value.detach() for name, value in stats.items()}
+        return {f"losses/{name}": value.detach() for name, value in stats.items()} | saturation
 
     def compile(self) -> None:
         super().compile()

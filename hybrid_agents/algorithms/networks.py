@@ -40,6 +40,11 @@ def logit_bound(num_modes: int, min_probability: float) -> float:
     return 0.5 * math.log((1.0 - (num_modes - 1) * min_probability) / min_probability)
 
 
+SATURATION_RANGE = 3.0
+"""Pre-bound logits up to 3 B: tanh's slope there is still 1% of its slope at 0 (far above
+what Adam resolves) while the floor of the bounded head moves only from 1% to 1.03%."""
+
+
 class HybridActor(nn.Module):
     """s -> (logits of pi_d [B, K], a_c in [-1, 1] [B, C]) from one shared trunk.
 
@@ -68,6 +73,21 @@ class HybridActor(nn.Module):
         if self.logit_bound is not None:
             logits = self.logit_bound * torch.tanh(logits / self.logit_bound)
         return logits, torch.tanh(self.continuous_head(features))
+
+    def logit_saturation(self, obs: torch.Tensor) -> torch.Tensor:
+        """[B, K] how far each pre-bound logit z lies beyond SATURATION_RANGE x B (0 inside).
+
+        The bound keeps every mode's probability above its floor, but not its gradient: Adam
+        moves z at its learning rate whatever the gradient's size, so a small steady preference
+        drives z far past the bound, where tanh's slope (~4 e^(-2|z|/B)) is too small for a
+        later preference to bring the mode back (seen on Pick: |z1 - z0| at 10-24 B, the
+        suction never switched on). A penalty on this keeps z where tanh still responds. The
+        trunk's features are detached: the penalty reshapes the mode head only, not the
+        features the continuous head shares (through them it distorted the whole policy)."""
+        if self.logit_bound is None:
+            raise ValueError("logit_saturation needs a bounded head (min_mode_probability set)")
+        z = self.discrete_head(self.trunk(obs).detach())
+        return F.relu(z.abs() / self.logit_bound - SATURATION_RANGE)
 
 
 class EnsembleLinear(nn.Module):

@@ -74,6 +74,7 @@ def validate_train_config(config: TrainConfig) -> None:
             False,
         ),
         ("algo.discrete-epsilon", a.discrete_epsilon, 0, 1, False, False, False),
+        ("algo.logit-saturation-penalty", a.logit_saturation_penalty, 0, inf, False, True, False),
         ("algo.mode-hold-steps", a.mode_hold_steps, 1, inf, False, False, True),
         ("algo.hold-extension-steps", a.hold_extension_steps, 0, inf, False, False, True),
         ("algo.alpha-lr", a.alpha_lr, 0, inf, True, True, False),

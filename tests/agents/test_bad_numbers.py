@@ -29,6 +29,7 @@ BAD = [
         r"--demo-ratio 1.0 is outside the allowed range \[0, 1\)",
     ),
     (["--algo.hold-extension-steps", "-1"], r"--algo.hold-extension-steps -1 is outside"),
+    (["--algo.logit-saturation-penalty", "-1"], r"--algo.logit-saturation-penalty -1.0 is outside"),
     (
         ["--algo.exploration-noise-correlation", "1"],
         r"--algo.exploration-noise-correlation 1.0 is outside the allowed range \[0, 1\)",

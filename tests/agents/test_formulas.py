@@ -349,6 +349,49 @@ def test_bounded_logits_keep_every_mode_explored(num_modes: int) -> None:
     assert make_algorithm(HybridTD3, space, min_mode_probability=None).actor.logit_bound is None
 
 
+def test_logit_saturation_is_the_excess_beyond_three_times_the_bound() -> None:
+    space = spaces.Tuple((spaces.Discrete(2), spaces.Box(-1, 1, (2,), np.float32)))
+    actor = make_algorithm(HybridTD3, space).actor
+    bound = actor.logit_bound
+    with torch.no_grad():
+        actor.discrete_head.weight.zero_()
+        actor.discrete_head.bias.copy_(torch.tensor([5.0 * bound, -2.5 * bound]))
+    excess = actor.logit_saturation(torch.randn(3, OBS_DIM))
+    torch.testing.assert_close(excess, torch.tensor([[2.0, 0.0]] * 3))
+    unbounded = make_algorithm(HybridTD3, space, min_mode_probability=None).actor
+    with pytest.raises(ValueError, match="bounded head"):
+        unbounded.logit_saturation(torch.randn(3, OBS_DIM))
+
+
+@pytest.mark.parametrize("cls", [HybridTD3, HyDARC])
+def test_saturation_penalty_brings_a_saturated_head_back_and_is_off_by_default(cls) -> None:
+    """A head pushed to z = 10 B barely moves under the actor loss alone (tanh's slope there is
+    ~1e-8); with the penalty its logits return towards the range where it can learn."""
+    space = spaces.Tuple((spaces.Discrete(2), spaces.Box(-1, 1, (2,), np.float32)))
+
+    def saturation_after(penalty: float) -> tuple[float, float]:
+        algo = make_algorithm(
+            cls, space, logit_saturation_penalty=penalty, policy_delay=1, actor_lr=0.05
+        )
+        actors = [algo.actor] + ([algo.actor_2] if hasattr(algo, "actor_2") else [])
+        for actor in actors:
+            with torch.no_grad():
+                actor.discrete_head.weight.zero_()
+                actor.discrete_head.bias.copy_(torch.tensor([10.0, -10.0]) * actor.logit_bound)
+        batch = make_batch(algo.spec)
+        stats = {}
+        for _ in range(50):
+            stats = algo.update(batch)
+        return actors[0].logit_saturation(batch.observations).max().item(), stats[
+            "losses/logit_saturated"
+        ]
+
+    stuck, share_stuck = saturation_after(0.0)
+    freed, _ = saturation_after(1.0)
+    assert stuck > 6.9 and share_stuck == 1.0  # Adam alone: still ~7 B past the range
+    assert freed < stuck - 1.0
+
+
 def test_min_mode_probability_must_fit_the_modes() -> None:
     space = spaces.Tuple((spaces.Discrete(3), spaces.Box(-1, 1, (2,), np.float32)))
     with pytest.raises(ValueError, match=r"min_mode_probability 0.4 must lie in \(0, 1/K\)"):
