@@ -3,10 +3,12 @@
     python benchmarks/episode_probe.py --checkpoint runs/<run>/checkpoints/last.pt --seed 5
 
 Prints per step the mode, the continuous action, the critics' min Q of the action taken and of
-every mode with the same continuous action, the reward and, on the robot tasks, the tip-to-surface distance and the contacts
-that step; then how the episode ended. For a failure a learning curve cannot explain, such as
-a policy that saturates joints into a crash while its critic expects exactly the crash's
-penalty (docs/benchmarks.md, "The crash attractor").
+every mode with the same continuous action, the reward, for a bounded mode head its pre-bound
+logits over the bound (``z/B``: beyond ~3 the head has saturated and cannot learn) and, on the
+robot tasks, the tip-to-surface distance and the contacts that step; then how the episode ended.
+For a failure a learning curve cannot explain, such as a policy that saturates joints into a
+crash while its critic expects exactly the crash's penalty (docs/benchmarks.md, "The crash
+attractor"), or a suction that never switches on because its mode head has saturated.
 """
 
 from __future__ import annotations
@@ -65,6 +67,11 @@ def main(args: Args) -> None:
                 float(algorithm.predict_q(norm, a_c, torch.full_like(a_d, k)).min(0).values[0])
                 for k in range(env.spec.num_modes)
             ]
+            # The mode head's pre-bound logits over its bound: past ~3 tanh no longer responds.
+            actor = getattr(algorithm, "actor", None)
+            bound = getattr(actor, "logit_bound", None)
+            if bound is not None:
+                z = actor.discrete_head(actor.trunk(norm))[0] / bound
             step = env.step(a_d, a_c)
             infos = env.last_infos
             if step.episodes and "final_info" in infos:  # the top level describes the reset
@@ -75,6 +82,7 @@ def main(args: Args) -> None:
                 f"{t:3d} mode {int(a_d[0])} a_c {a_c[0].numpy()} Q {q:+6.2f} "
                 f"(by mode {' '.join(f'{v:+.2f}' for v in by_mode)}) "
                 f"r {float(step.reward[0]):+.3f}"
+                + (f" z/B {' '.join(f'{v:+.1f}' for v in z.tolist())}" if bound is not None else "")
                 + (f" gap {gap:.3f}" if gap is not None else "")
                 + (f" {' '.join(touching)}" if touching else "")
             )
