@@ -51,8 +51,8 @@ class AlgorithmConfig:
     the object when its short run ends, so the critics see what an attach is worth."""
     min_mode_probability: float | None = 0.01
     """Hybrid TD3 family: the actor's logits are bounded so that, when one mode dominates, each
-    other mode keeps this probability (a softmax head cannot saturate onto one mode and lose
-    the gradient back to the others); None: the unbounded softmax head. In (0, 1/K)."""
+    other mode keeps this probability (a softmax head would saturate onto one mode and stop
+    exploring the others); None: the unbounded softmax head. In (0, 1/K)."""
     logit_saturation_penalty: float = 0.0
     """Hybrid TD3 family with bounded logits: weight of the mean squared excess of the actor's
     pre-bound logits beyond 3 x the bound, added to the actor loss (0: off). It keeps the mode

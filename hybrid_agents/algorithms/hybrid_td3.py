@@ -9,8 +9,9 @@ Actor loss (paper Eq. "actor loss"):
 As in TD3, the actor and the targets are updated every `policy_delay` critic updates.
 
 pi_d is the softmax of logits bounded to keep every mode above `min_mode_probability` (1%):
-a parameterisation of the paper's pi_d, not a change of its formulas, that stops the head from
-saturating onto one mode, where the actor loss's gradient towards the others vanishes.
+a parameterisation of the paper's pi_d, not a change of its formulas, that keeps every mode
+explored. The bound does not keep the head's gradient (tanh saturates too); the optional
+`logit_saturation_penalty` does (`HybridActor.logit_saturation`).
 
 Variants override `target_value` and `actor_loss` (and the class attributes); the rest of
 this file (optimisers, delays, Polyak averaging, checkpoints) is shared by them.

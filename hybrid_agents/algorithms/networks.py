@@ -49,9 +49,8 @@ class HybridActor(nn.Module):
     """s -> (logits of pi_d [B, K], a_c in [-1, 1] [B, C]) from one shared trunk.
 
     With ``logit_bound`` B the logits are B tanh(z / B): pi_d keeps every mode's probability
-    above a floor, so a softmax head cannot saturate onto one mode (where the actor loss's
-    gradient for the other modes, pi_d(k) (Q_k - V), vanishes) and exploration over modes
-    never dies out."""
+    above a floor, so exploration over modes never dies out. The gradient can still vanish,
+    in tanh instead of the softmax (``logit_saturation``)."""
 
     def __init__(
         self,
