@@ -4,6 +4,7 @@
 env step, learning rates 1e-3). Pick, Move and Put learn with others (docs/benchmarks.md,
 "Multi-stage tasks"): half an update per env step, learning rates 3e-4, LayerNorm critics,
 exploratory modes held for 1..10 steps (1..50 more once an exploratory suction-on attaches),
+the mode head kept out of saturation (`logit_saturation_penalty`),
 the level reward form, and contacts penalised instead of ending the episode (ending it made a
 crash the cheapest early return, the "crash attractor").
 
@@ -44,6 +45,7 @@ MULTI_STAGE: dict[str, Any] = {
         "mode_hold_steps": 10,
         "discrete_epsilon": 0.1,
         "hold_extension_steps": 50,
+        "logit_saturation_penalty": 1.0,
     },
 }
 """Pick, Move and Put: the settings of the Pick runs in docs/benchmarks.md."""

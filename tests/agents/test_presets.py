@@ -18,12 +18,14 @@ from hybrid_agents.training.config import TrainConfig
 from hybrid_agents.training.presets import config_from_cli, task_defaults
 
 # The command of the Pick runs in docs/benchmarks.md ("Half an update per env step", contacts
-# penalised, "Extended exploratory runs"), every setting spelled out: the preset must reproduce it.
+# penalised, "Extended exploratory runs", "A saturation penalty on the mode head"), every
+# setting spelled out: the preset must reproduce it.
 MEASURED_PICK = (
     "--env-id HybridPick-v1 --robot uf850 --object-split train --total-env-steps 500000 "
     "--replay-ratio 0.5 --eval-interval 25000 --eval-episodes 20 --checkpoint-interval 25000 "
     "--algo.critic-layer-norm --algo.mode-hold-steps 10 --algo.discrete-epsilon 0.1 "
     "--hold-extension-flag stage_attached --algo.hold-extension-steps 50 "
+    "--algo.logit-saturation-penalty 1 "
     "--algo.actor-lr 3e-4 --algo.critic-lr 3e-4 --env-kwargs "
     """'{"reward_form": "level", "reward_weights": {"approach": 1, "transport": 2, "jerk": 5}, """
     """"terminate_on": ["joint_limit", "object_out_of_workspace"]}'"""
