@@ -364,7 +364,7 @@ def test_logit_saturation_is_the_excess_beyond_three_times_the_bound() -> None:
 
 
 @pytest.mark.parametrize("cls", [HybridTD3, HyDARC])
-def test_saturation_penalty_brings_a_saturated_head_back_and_is_off_by_default(cls) -> None:
+def test_saturation_penalty_brings_a_saturated_head_back(cls) -> None:
     """A head pushed to z = 10 B barely moves under the actor loss alone (tanh's slope there is
     ~1e-8); with the penalty its logits return towards the range where it can learn."""
     space = spaces.Tuple((spaces.Discrete(2), spaces.Box(-1, 1, (2,), np.float32)))
