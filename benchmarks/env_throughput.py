@@ -1,7 +1,9 @@
 """Control steps per second of every hybrid task next to ManiSkill's PickCube-v1, in one run.
 
 Random actions, state observations, physx_cpu, one env; episodes reset when they end (reset
-time is included, as a trainer sees it). Prints a table with the mean reset time, the memory an
+time is included, as a trainer sees it). torch runs on ``--torch-threads`` threads (1, as the
+trainer does on the CPU): the tasks' per-step tensor work is small, and with torch's default of
+one thread per core it slows down several times on a machine whose other cores are busy. Prints a table with the mean reset time, the memory an
 env adds to the process (resident set, at construction) and the ratio to PickCube-v1.
 
     python benchmarks/env_throughput.py --steps 2000
@@ -17,6 +19,7 @@ from dataclasses import dataclass
 import gymnasium as gym
 import mani_skill.envs  # noqa: F401
 import numpy as np
+import torch
 import tyro
 
 import maniskill_hybrid  # noqa: F401  (registers the tasks)
@@ -32,6 +35,8 @@ class Args:
     seed: int = 0
     pool_size: int | None = None
     """Object pool of the hybrid tasks (default: the whole split)."""
+    torch_threads: int = 1
+    """CPU threads of torch (the trainer's default on the CPU); 0: torch's own default."""
 
 
 def resident_mb() -> float:
@@ -66,6 +71,13 @@ def measure(env_id: str, steps: int, seed: int, **kwargs) -> tuple[float, float,
 
 
 def main(args: Args) -> None:
+    if args.torch_threads < 0:
+        raise ValueError(
+            f"--torch-threads must be >= 0 (0: torch's default), got {args.torch_threads}"
+        )
+    if args.torch_threads:
+        torch.set_num_threads(args.torch_threads)
+    print(f"torch threads: {torch.get_num_threads()}")
     rows = [("PickCube-v1", *measure("PickCube-v1", args.steps, args.seed))]
     pool = {} if args.pool_size is None else {"pool_size": args.pool_size}
     for env_id in TASK_IDS:
