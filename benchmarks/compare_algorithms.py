@@ -4,6 +4,8 @@
         --total-env-steps 20000 --out runs/compare_toy_sequence
     python benchmarks/compare_algorithms.py --env-id HybridReach-v1 --robot uf850 --seeds 1 2 \
         --total-env-steps 30000 --eval-interval 5000 --out runs/compare_reach
+    python benchmarks/compare_algorithms.py --env-id HybridPick-v1 --robot uf850 --seeds 1 2 \
+        --total-env-steps 500000 --num-envs 64 --device cuda --jobs 1 --out runs/compare_pick
 
 Each (algorithm, seed) is one ordinary training run folder under ``--out``
 (``{algorithm}/seed{N}``): rerunning the same command resumes unfinished runs and skips
@@ -77,6 +79,10 @@ class Args:
     hidden_sizes: tuple[int, ...] = (256, 256)
     jobs: int = 2
     """Runs trained in parallel (processes, one torch thread each)."""
+    num_envs: int = 1
+    """Parallel envs of each run (on a GPU, ManiSkill's batched physx_cuda envs)."""
+    device: str = "auto"
+    """Torch device of each run: auto (cuda if available), cpu, cuda, cuda:1, ..."""
     out: Path = Path("runs/compare_algorithms")
     report_only: bool = False
     """Train nothing: build the tables and figures from the finished runs (a finished run
@@ -93,7 +99,7 @@ def train_config(args: Args, algorithm: str, seed: int) -> TrainConfig:
         total_env_steps=args.total_env_steps, learning_starts=args.learning_starts,
         run_dir=str(args.out / algorithm / f"seed{seed}"), eval_interval=args.eval_interval,
         eval_episodes=args.eval_episodes, checkpoint_interval=args.eval_interval,
-        progress_bar=False, torch_threads=1, algo=algo,
+        progress_bar=False, torch_threads=1, algo=algo, num_envs=args.num_envs, device=args.device,
         object_split="train" if args.robot else None,
     )  # fmt: skip
 

@@ -60,3 +60,21 @@ def test_bias_ordering_names_the_reversed_pairs(compare):
     assert ordering["predicted"] == ["hybrid_td3", "hydarc", "hytqc"]
     assert ordering["measured"] == ["hybrid_td3", "hytqc", "hydarc"]
     assert ordering["disagree"] == [("hydarc", "hytqc")]
+
+
+def test_a_pick_sweep_runs_on_the_task_preset_with_its_envs_and_device(
+    compare, monkeypatch, tmp_path
+):
+    from hybrid_agents.training.presets import MULTI_STAGE
+
+    argv = ["compare_algorithms.py", "--env-id", "HybridPick-v1", "--robot", "uf850"]
+    argv += ["--num-envs", "4", "--device", "cpu", "--out", str(tmp_path)]
+    monkeypatch.setattr(sys, "argv", argv)
+    args = compare.benchmark_cli(compare.Args)
+    config = compare.train_config(args, "tsmpdqn", 2)
+    assert (config.num_envs, config.device, config.seed) == (4, "cpu", 2)
+    # The task's algorithm settings reach every algorithm of the sweep, not the class defaults.
+    for name, value in MULTI_STAGE["algo"].items():
+        assert getattr(config.algo, name) == value, name
+    assert config.replay_ratio == MULTI_STAGE["replay_ratio"]
+    assert config.run_dir == str(tmp_path / "tsmpdqn" / "seed2")
