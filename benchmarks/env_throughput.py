@@ -3,8 +3,10 @@
 Random actions, state observations, physx_cpu, one env; episodes reset when they end (reset
 time is included, as a trainer sees it). torch runs on ``--torch-threads`` threads (1, as the
 trainer does on the CPU): the tasks' per-step tensor work is small, and with torch's default of
-one thread per core it slows down several times on a machine whose other cores are busy. Prints a table with the mean reset time, the memory an
-env adds to the process (resident set, at construction) and the ratio to PickCube-v1.
+one thread per core it slows down several times on a machine whose other cores are busy
+(``benchmarks/step_profile.py`` shows where). Prints a table with the mean reset time, the
+memory an env adds to the process (resident set, at construction) and the ratio to
+PickCube-v1.
 
     python benchmarks/env_throughput.py --steps 2000
     python benchmarks/env_throughput.py --steps 2000 --pool-size 8   # the small-pool option

@@ -256,7 +256,7 @@ class ObjectPool:
         """World surface points [N, P, 3] of one pool object per env (and normals if asked)."""
         rotation = quat_to_matrix(raw_pose[:, 3:]) if rotation is None else rotation
         rot_t = rotation.transpose(-1, -2)
-        # baddbmm: one fused call, ~2x faster than `@` then `+` for [N, 2048, 3] on the CPU.
+        # One fused call: this runs every step, and `@` then `+` costs more on the CPU.
         origin = raw_pose[:, None, :3].expand(-1, self.local_points.shape[2], -1)
         points = torch.baddbmm(origin, take(self.local_points, index), rot_t)
         if not normals:
