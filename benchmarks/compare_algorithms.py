@@ -18,7 +18,9 @@ evaluation episodes), the paper's two comparison figures where their algorithms 
 estimation bias of Hybrid TD3 and its bias-mitigation variants), ``final.csv`` and
 ``summary.json``; the tables are printed as markdown. Each finished run's final numbers are
 written to ``result.json`` in its folder as soon as it finishes, so a cut sweep keeps them and
-``--report-only`` rebuilds the tables and figures from whatever finished.
+``--report-only`` rebuilds the tables and figures from whatever finished. ``--export DIR`` copies
+the finished runs' results and curves (not their checkpoints) into DIR, so a sweep too long for
+one machine or session is run in parts and reported together with ``--report-only --out DIR``.
 
 The bias table sets the final estimation bias of Hybrid TD3 and its variants (mean over seeds
 of the evaluation's Q minus the discounted return) beside the bias coefficient that
@@ -29,6 +31,7 @@ the quantile critics, atoms and drops of the run), and names the pairs whose ord
 from __future__ import annotations
 
 import csv
+import io
 import json
 import multiprocessing as mp
 import time
@@ -47,6 +50,8 @@ from hybrid_agents.training.validation import validate_train_config
 
 EXPLORATION_METRICS = ("losses/discrete_entropy", "losses/epsilon")
 """What each algorithm logs about its exploration over modes (the first one found is drawn)."""
+DRAWN_METRICS = (*EXPLORATION_METRICS, "time/env_steps_per_s")
+"""Training metrics an exported run keeps beside its evaluations (eval/...)."""
 RESULT_NAME = "result.json"
 """A finished run's final numbers, in its run folder."""
 PAPER_BASELINES = ("td3_greedy", "hysac", "hyppo", "ddpg")
@@ -87,6 +92,11 @@ class Args:
     report_only: bool = False
     """Train nothing: build the tables and figures from the finished runs (a finished run
     without a result.json gets its final evaluation first); unfinished runs are left out."""
+    export: Path | None = None
+    """Also copy each finished run's result.json, config.json and the metrics.csv rows that
+    the report draws into this folder ({algorithm}/seed{N}), beside what it already holds, so
+    a sweep split over machines or sessions is reported in one place by ``--report-only
+    --out`` there; checkpoints and buffers stay behind."""
     algo: AlgorithmConfig = field(default_factory=AlgorithmConfig)
     """Shared hyperparameters (each algorithm reads the ones it uses)."""
 
@@ -158,6 +168,31 @@ def read_result(args: Args, algorithm: str, seed: int) -> dict | None:
     ):
         return None
     return result
+
+
+def is_finished(args: Args, algorithm: str, seed: int) -> bool:
+    """Trained to the sweep's budget here, or finished with these settings where it came from."""
+    return (
+        read_result(args, algorithm, seed) is not None
+        or trained_steps(args, algorithm, seed) >= args.total_env_steps
+    )
+
+
+def export_run(args: Args, algorithm: str, seed: int, dest: Path) -> None:
+    """A finished run's result and the curves the report draws, without its checkpoints."""
+    source, target = (root / algorithm / f"seed{seed}" for root in (args.out, dest))
+    if source.resolve() == target.resolve():
+        return
+    target.mkdir(parents=True, exist_ok=True)
+    for name in (RESULT_NAME, "config.json"):
+        if (source / name).exists():
+            atomic_write_text(target / name, (source / name).read_text())
+    with open(source / CSV_NAME, newline="") as f:
+        rows = list(csv.reader(f))
+    drawn = [row for row in rows[1:] if row[1].startswith("eval/") or row[1] in DRAWN_METRICS]
+    text = io.StringIO()
+    csv.writer(text, lineterminator="\n").writerows([rows[0], *drawn])
+    atomic_write_text(target / CSV_NAME, text.getvalue())
 
 
 def trained_steps(args: Args, algorithm: str, seed: int) -> int:
@@ -383,9 +418,9 @@ def main() -> None:
         validate_train_config(train_config(args, algorithm, seed))
     if args.report_only:
         # run_one returns a run's result.json, or evaluates a finished run that lacks one.
-        finished = [(a, s) for a, s in jobs if trained_steps(args, a, s) >= args.total_env_steps]
-        results = [run_one(args, a, s) for a, s in finished]
-        left_out = [f"{a} seed {s}" for a, s in jobs if (a, s) not in finished]
+        done = [(a, s) for a, s in jobs if is_finished(args, a, s)]
+        results = [run_one(args, a, s) for a, s in done]
+        left_out = [f"{a} seed {s}" for a, s in jobs if (a, s) not in done]
         if left_out:
             print(f"unfinished, left out: {', '.join(left_out)}")
         if not results:
@@ -394,6 +429,10 @@ def main() -> None:
         args.out.mkdir(parents=True, exist_ok=True)
         with mp.get_context("spawn").Pool(args.jobs) as pool:
             results = pool.starmap(run_one, [(args, a, s) for a, s in jobs], chunksize=1)
+    if args.export is not None:
+        for result in results:
+            export_run(args, result["algorithm"], result["seed"], args.export)
+        print(f"exported {len(results)} finished run(s) to {args.export}")
     report(args, results)
 
 

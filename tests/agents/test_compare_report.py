@@ -3,6 +3,7 @@ reused only for the same settings, and the bias table orders what it measured ag
 
 import importlib.util
 import json
+import shutil
 import sys
 from pathlib import Path
 
@@ -78,3 +79,43 @@ def test_a_pick_sweep_runs_on_the_task_preset_with_its_envs_and_device(
         assert getattr(config.algo, name) == value, name
     assert config.replay_ratio == MULTI_STAGE["replay_ratio"]
     assert config.run_dir == str(tmp_path / "tsmpdqn" / "seed2")
+
+
+def _finished_run(compare, root: Path, algorithm: str, seed: int, steps: int) -> None:
+    run = root / algorithm / f"seed{seed}"
+    run.mkdir(parents=True)
+    result = {"algorithm": algorithm, "seed": seed, "env_steps": steps, "final_episodes": 10,
+              "train_wall_s": 1.0, "success_rate": 0.5, "mean_return": 1.5, "returns": [1.0, 2.0],
+              "estimation_bias": 0.1, "env_steps_per_s": 90.0}  # fmt: skip
+    (run / compare.RESULT_NAME).write_text(json.dumps(result))
+    (run / "config.json").write_text("{}")
+    rows = ["step,name,value,wall_time"]
+    for step in (1000, 2000, 3000):
+        rows += [f"{step},time/env_steps_per_s,90.0,0", f"{step},losses/critic_loss,2.0,0"]
+        rows += [f"{step},losses/discrete_entropy,0.6,0", f"{step},eval/success_rate,0.5,0"]
+    (run / "metrics.csv").write_text("\n".join(rows) + "\n")
+    (run / "checkpoints").mkdir()
+    (run / "checkpoints" / "last.pt").write_bytes(b"not a checkpoint")
+
+
+def test_an_exported_sweep_is_reported_without_its_checkpoints(compare, monkeypatch, tmp_path):
+    source, shared = tmp_path / "here", tmp_path / "shared"
+    _finished_run(compare, source, "hybrid_td3", 1, 3000)
+    _finished_run(compare, shared, "pdqn", 1, 3000)  # from an earlier part of the sweep
+    settings = ["--seeds", "1", "--total-env-steps", "3000", "--final-episodes", "10"]
+    first = ["x", "--algorithms", "hybrid_td3", *settings, "--out", str(source)]
+    monkeypatch.setattr(sys, "argv", [*first, "--report-only", "--export", str(shared)])
+    compare.main()
+    copied = shared / "hybrid_td3" / "seed1"
+    assert not (copied / "checkpoints").exists()
+    assert json.loads((copied / compare.RESULT_NAME).read_text())["success_rate"] == 0.5
+    names = {line.split(",")[1] for line in (copied / "metrics.csv").read_text().splitlines()}
+    assert names == {"name", "eval/success_rate", "losses/discrete_entropy", "time/env_steps_per_s"}
+    # Both parts report together from the shared folder, which holds no checkpoint at all.
+    both = ["x", "--algorithms", "hybrid_td3", "pdqn", "mpdqn", *settings, "--out", str(shared)]
+    shutil.rmtree(shared / "pdqn" / "seed1" / "checkpoints")
+    monkeypatch.setattr(sys, "argv", [*both, "--report-only"])
+    compare.main()
+    table = (shared / "final.csv").read_text().splitlines()
+    assert [line.split(",")[0] for line in table[1:]] == ["hybrid_td3", "pdqn"]  # mpdqn: not run
+    assert (shared / "curves.png").exists()
