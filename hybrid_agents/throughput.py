@@ -6,6 +6,7 @@ this machine (the defaults mimic HybridReach-v1: 75 observation dims, 6 joints +
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass, field
 
@@ -48,12 +49,36 @@ class ThroughputConfig:
     """float32 matmul precision (the trainer's default; "highest": full float32)."""
     algo: AlgorithmConfig = field(default_factory=AlgorithmConfig)
     """Hyperparameters (hidden sizes matter most)."""
+    task: str | None = None
+    """Start from this env's preset algorithm settings (e.g. HybridPick-v1: LayerNorm critics,
+    mode heads, the saturation penalty); --algo flags that change a class default go over them."""
+    profile: bool = False
+    """Also print torch.profiler's table of the timed updates, most self CPU time first."""
 
 
 def measure(config: ThroughputConfig) -> float:
     """Updates per second."""
     with matmul_precision(config.matmul_precision):
         return _measure(config)
+
+
+def algorithm_config(config: ThroughputConfig) -> AlgorithmConfig:
+    """--algo, over the preset of --task where one is named."""
+    if config.task is None:
+        return config.algo
+    from hybrid_agents.training.presets import TASK_PRESETS, task_defaults
+
+    if config.task not in TASK_PRESETS:
+        raise ValueError(
+            f"--task {config.task!r} has no preset of its own; tasks with one: "
+            f"{', '.join(TASK_PRESETS)} (the others use the class defaults: leave --task out)"
+        )
+    changed = {
+        name: value
+        for name, value in vars(config.algo).items()
+        if value != getattr(AlgorithmConfig(), name)
+    }
+    return task_defaults(config.task, algo=changed).algo
 
 
 def _measure(config: ThroughputConfig) -> float:
@@ -64,7 +89,8 @@ def _measure(config: ThroughputConfig) -> float:
         {"joint_vel": spaces.Box(-1, 1, (config.joints,)), "suction": spaces.Discrete(2)}
     )
     spec = HybridActionSpec.from_space(space)
-    algorithm = get_algorithm(config.algorithm)(config.obs_dim, spec, config.algo, device, 0)
+    algo = algorithm_config(config)
+    algorithm = get_algorithm(config.algorithm)(config.obs_dim, spec, algo, device, 0)
     if config.compile:
         algorithm.compile()
     n = 10_000
@@ -83,20 +109,26 @@ def _measure(config: ThroughputConfig) -> float:
         algorithm.update(buffer.sample(config.batch_size, sampler))
     if device.type == "cuda":
         torch.cuda.synchronize()
-    start = time.perf_counter()
-    for _ in range(config.updates):
-        algorithm.update(buffer.sample(config.batch_size, sampler))
-    if device.type == "cuda":
-        torch.cuda.synchronize()
-    return config.updates / (time.perf_counter() - start)
+    with torch.profiler.profile() if config.profile else contextlib.nullcontext() as profiler:
+        start = time.perf_counter()
+        for _ in range(config.updates):
+            algorithm.update(buffer.sample(config.batch_size, sampler))
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+        elapsed = time.perf_counter() - start
+    if config.profile:  # the profiler's own cost is in `elapsed`; the shares are what count
+        print(profiler.key_averages().table(sort_by="self_cpu_time_total", row_limit=15))
+    return config.updates / elapsed
 
 
 def main() -> None:
     config = tyro.cli(ThroughputConfig)
+    algorithm_config(config)  # a bad --task fails here, before any work
     rate = measure(config)
     print(
-        f"{config.algorithm}: {rate:.1f} updates/s (batch {config.batch_size}, hidden {config.algo.hidden_sizes}, "
-        f"threads {torch.get_num_threads()}, compile {config.compile}, precision {config.matmul_precision}, device {resolve_device(config.device)})"
+        f"{config.algorithm}: {rate:.1f} updates/s (batch {config.batch_size}, hidden {algorithm_config(config).hidden_sizes}, "
+        f"threads {torch.get_num_threads()}, compile {config.compile}, precision {config.matmul_precision}, device {resolve_device(config.device)}"
+        f"{'' if config.task is None else f', preset of {config.task}'})"
     )
 
 
