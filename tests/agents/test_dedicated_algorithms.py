@@ -7,7 +7,6 @@ algorithm's noise generator, independently of the library's forward passes.
 
 from __future__ import annotations
 
-import io
 import math
 
 import numpy as np
@@ -26,7 +25,7 @@ from hybrid_agents.algorithms.networks import LOG_STD_MAX, LOG_STD_MIN
 from hybrid_agents.envs.spaces import HybridActionSpec
 from hybrid_agents.training.off_policy import train
 
-from .helpers import tiny_config
+from .helpers import restore_and_compare, tiny_config, train_through_the_loop
 from .test_formulas import (
     GAMMA,
     OBS_DIM,
@@ -384,24 +383,8 @@ def test_checkpoint_round_trip_continues_exactly(cls) -> None:
     original = cls(OBS_DIM, spec, config, "cpu", seed=0)
     for i in range(3):
         original.update(batch_for(spec, i))
-    buffer = io.BytesIO()
-    torch.save(original.state_dict(), buffer)
-    buffer.seek(0)
-    restored = cls(OBS_DIM, spec, config, "cpu", seed=7)
-    restored.load_state_dict(torch.load(buffer, weights_only=True))
-    obs = torch.randn(32, OBS_DIM)
-    for deterministic in (True, False):
-        for a, b in zip(original.act(obs, deterministic), restored.act(obs, deterministic)):
-            torch.testing.assert_close(a, b, rtol=0, atol=0)
-    batch = batch_for(spec, 99)
-    assert original.update(batch) == restored.update(batch)
-    for (name, a), b in zip(original.state_dict().items(), restored.state_dict().values()):
-        if name.endswith(("actor", "critic", "critic_target", "actor_target")):
-            for key in a:
-                torch.testing.assert_close(a[key], b[key], rtol=0, atol=0)
-    torch.testing.assert_close(
-        original.predict_q(obs, *original.act(obs, True)[::-1]),
-        restored.predict_q(obs, *restored.act(obs, True)[::-1]),
+    restore_and_compare(
+        original, lambda: cls(OBS_DIM, spec, config, "cpu", seed=7), batch_for(spec, 99)
     )
 
 
@@ -411,17 +394,7 @@ LOOP_CASES = [(cls.name, form) for cls in ALL for form in FORMS]
 
 @pytest.mark.parametrize(("algorithm", "form"), LOOP_CASES, ids=[f"{a}-{f}" for a, f in LOOP_CASES])
 def test_trains_through_the_off_policy_loop(tmp_path, algorithm: str, form: str) -> None:
-    summary = train(
-        tiny_config(
-            tmp_path / "run",
-            algorithm=algorithm,
-            env_kwargs=f'{{"action_form": "{form}", "num_modes": 3}}',
-            total_env_steps=300,
-        )
-    )
-    assert summary["env_steps"] == 300 and summary["updates"] == 201
-    assert np.isfinite(summary["eval/return"]) and "eval/estimation_bias_bootstrapped" in summary
-    logged = (tmp_path / "run" / "metrics.csv").read_text()
+    logged = train_through_the_loop(tmp_path / "run", algorithm, form)
     assert (
         "losses/epsilon" if algorithm in ("td3aq", "tsmpdqn") else "losses/discrete_entropy"
     ) in logged
