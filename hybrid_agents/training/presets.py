@@ -5,7 +5,7 @@ env step, learning rates 1e-3). Pick, Move and Put learn with others (docs/bench
 "Multi-stage tasks"): half an update per env step, learning rates 3e-4, LayerNorm critics,
 exploratory modes held for 1..10 steps (1..50 more once an exploratory suction-on attaches),
 the mode head kept out of saturation (`logit_saturation_penalty`),
-the level reward form, and contacts penalised instead of ending the episode (ending it made a
+the level reward form (for Put with a larger success bonus), and contacts penalised instead of ending the episode (ending it made a
 crash the cheapest early return, the "crash attractor").
 
 `task_defaults(env_id)` is the config the trainer starts from for an env id (`--preset task`,
@@ -48,12 +48,23 @@ MULTI_STAGE: dict[str, Any] = {
         "logit_saturation_penalty": 1.0,
     },
 }
-"""Pick, Move and Put: the settings of the Pick runs in docs/benchmarks.md."""
+"""Pick and Move: the settings of the Pick runs in docs/benchmarks.md."""
+
+PUT: dict[str, Any] = {
+    **MULTI_STAGE,
+    "env_kwargs": {
+        **MULTI_STAGE["env_kwargs"],
+        "reward_weights": {**MULTI_STAGE["env_kwargs"]["reward_weights"], "success": 150},
+    },
+}
+"""Put: Pick's settings with a larger success bonus. Put succeeds only after a release, and with
+the level form's bonus (31 a success after scaling) holding the target over the goal for ever
+(0.3 a step, 30 discounted) was worth nearly as much, so the policy held; 150 makes it 45."""
 
 TASK_PRESETS: dict[str, dict[str, Any]] = {
     "HybridPick-v1": MULTI_STAGE,
     "HybridMove-v1": MULTI_STAGE,
-    "HybridPut-v1": MULTI_STAGE,
+    "HybridPut-v1": PUT,
 }
 """Task id (without a ``pybullet/`` prefix) -> TrainConfig fields that differ from its defaults."""
 

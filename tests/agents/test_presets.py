@@ -38,10 +38,23 @@ def without_preset_tag(config: TrainConfig) -> dict:
     return data
 
 
-@pytest.mark.parametrize("env_id", ["HybridPick-v1", "HybridMove-v1", "HybridPut-v1"])
-def test_multi_stage_preset_is_the_measured_pick_command(env_id: str) -> None:
+# The Put runs of docs/benchmarks.md ("Put with a larger success bonus"): Pick's command with
+# the success weight raised, every reward weight spelled out (the dict replaces the preset's).
+MEASURED_PUT = MEASURED_PICK.replace('"jerk": 5}', '"jerk": 5, "success": 150}')
+assert MEASURED_PUT != MEASURED_PICK
+
+
+@pytest.mark.parametrize(
+    ("env_id", "measured"),
+    [
+        ("HybridPick-v1", MEASURED_PICK),
+        ("HybridMove-v1", MEASURED_PICK),
+        ("HybridPut-v1", MEASURED_PUT),
+    ],
+)
+def test_multi_stage_preset_is_the_measured_command(env_id: str, measured: str) -> None:
     preset = config_from_cli(["--env-id", env_id, "--robot", "uf850", "--object-split", "train"])
-    spelled_out = config_from_cli([*shlex.split(MEASURED_PICK), "--preset", "none"])
+    spelled_out = config_from_cli([*shlex.split(measured), "--preset", "none"])
     assert preset.preset == "task" and spelled_out.preset == "none"
     assert without_preset_tag(preset) == {
         **without_preset_tag(spelled_out),
