@@ -1,0 +1,111 @@
+"""Where a Put policy's episodes end, and how fast the target moves when it is let go.
+
+    python benchmarks/release_probe.py --checkpoint runs/put_s150/seed1 --episodes 100
+
+Runs the deterministic policy of a checkpoint on reset seeds ``--first-seed`` onwards and sorts
+each episode into one class: success, never attached, attached and held to the end, or let
+go without success (dropped on the way, or let go in the region and not resting there). For the
+episodes that let go it records the target's speed on the first step without the suction. An evaluation's stage funnel says how many episodes reached a
+stage; this says which of them fail after letting go, on which shapes, and how fast the
+target was moving (docs/benchmarks.md, "Put with a larger success bonus").
+"""
+
+from __future__ import annotations
+
+import collections
+import statistics
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import tyro
+
+from hybrid_agents.envs.vector import build_env_kwargs, ensure_registered, make_vector_env
+from hybrid_agents.training.agent import restore_agent
+from hybrid_agents.training.checkpoint import load_checkpoint
+from hybrid_agents.training.config import TrainConfig
+
+CLASSES = ("success", "never attached", "held to the end", "let go, no success")
+
+
+@dataclass
+class Args:
+    checkpoint: str
+    """A checkpoint file or run folder."""
+    episodes: int = 100
+    """How many episodes (reset seeds first_seed, first_seed + 1, ...)."""
+    first_seed: int = 0
+    object_split: str | None = None
+    """Object split (default: the one the checkpoint trained on)."""
+
+
+def _scalar(infos: dict, key: str) -> np.ndarray:
+    return np.asarray(infos[key]).reshape(-1)
+
+
+def run_episode(env, agent, seed: int) -> dict:
+    """One deterministic episode: its class, category and the target's speed at the first let-go."""
+    obs = env.reset(seed=seed)
+    attached_before = ever_attached = False
+    release = None
+    with torch.no_grad():
+        while True:
+            a_d, a_c = agent.algorithm.act(agent.normalizer.normalize(obs), deterministic=True)
+            step = env.step(a_d, a_c)
+            infos = env.last_infos
+            if step.episodes and "final_info" in infos:  # the top level describes the reset
+                infos = infos["final_info"]
+            if "stage_attached" not in infos:
+                raise SystemExit(
+                    "error: the env reports no attach stage (info 'stage_attached'); the "
+                    "release probe is for HybridPick-v1, HybridMove-v1 and HybridPut-v1"
+                )
+            attached = bool(_scalar(infos, "stage_attached")[0])
+            if attached_before and not attached and release is None:
+                release = float(np.linalg.norm(_scalar(infos, "state_obj_vel")[:3]))
+            attached_before, ever_attached = attached, ever_attached or attached
+            obs = step.obs
+            if step.episodes:
+                episode = step.episodes[0]
+                break
+    if episode.success:
+        kind = "success"
+    elif not ever_attached:
+        kind = "never attached"
+    elif release is None:
+        kind = "held to the end"
+    else:
+        kind = "let go, no success"
+    return {"class": kind, "category": episode.category, "release": release}
+
+
+def main(args: Args) -> None:
+    if args.episodes < 1:
+        raise SystemExit(f"error: --episodes must be >= 1, got {args.episodes}")
+    torch.set_num_threads(1)
+    checkpoint = load_checkpoint(args.checkpoint, "cpu")
+    config = TrainConfig.from_dict(checkpoint["config"])
+    ensure_registered(config.env_id)
+    split = args.object_split or config.object_split
+    env_kwargs = build_env_kwargs(config.robot, split, config.env_kwargs)
+    env = make_vector_env(config.env_id, 1, env_kwargs, sim_backend=config.sim_backend,
+                          max_episode_steps=config.max_episode_steps)  # fmt: skip
+    agent = restore_agent(checkpoint, env.obs_dim, env.spec, "cpu", args.first_seed)
+    results = [run_episode(env, agent, args.first_seed + i) for i in range(args.episodes)]
+    env.close()
+    print(f"{config.env_id}, {checkpoint['counters']['env_steps']} env steps, split {split}, "
+          f"reset seeds {args.first_seed}-{args.first_seed + args.episodes - 1}")  # fmt: skip
+    for kind in CLASSES:
+        chosen = [r for r in results if r["class"] == kind]
+        by_category = collections.Counter(r["category"] for r in chosen)
+        line = f"{kind:>20}: {len(chosen):3d}"
+        speeds = [r["release"] for r in chosen if r["release"] is not None]
+        if speeds:
+            line += f"  (target speed at the let-go: median {statistics.median(speeds):.2f} m/s)"
+        if kind != "success":
+            line += "  " + ", ".join(f"{c} {n}" for c, n in by_category.most_common())
+        print(line)
+
+
+if __name__ == "__main__":
+    main(tyro.cli(Args))
