@@ -19,10 +19,7 @@ import numpy as np
 import torch
 import tyro
 
-from hybrid_agents.envs.vector import build_env_kwargs, ensure_registered, make_vector_env
-from hybrid_agents.training.agent import restore_agent
-from hybrid_agents.training.checkpoint import load_checkpoint
-from hybrid_agents.training.config import TrainConfig
+from hybrid_agents.analysis.probe import open_probe
 
 CONTACTS = ("arm_table_contact", "cup_table_contact", "self_collision", "arm_object_contact")
 
@@ -44,16 +41,9 @@ def _first(infos: dict, key: str) -> float | None:
 
 
 def main(args: Args) -> None:
-    torch.set_num_threads(1)
-    checkpoint = load_checkpoint(args.checkpoint, "cpu")
-    config = TrainConfig.from_dict(checkpoint["config"])
-    ensure_registered(config.env_id)
-    split = args.object_split or config.object_split
-    env_kwargs = build_env_kwargs(config.robot, split, config.env_kwargs)
-    env = make_vector_env(config.env_id, 1, env_kwargs, sim_backend=config.sim_backend,
-                          max_episode_steps=config.max_episode_steps)  # fmt: skip
-    agent = restore_agent(checkpoint, env.obs_dim, env.spec, "cpu", args.seed)
-    algorithm, normalizer = agent.algorithm, agent.normalizer
+    probe = open_probe(args.checkpoint, args.object_split, args.seed)
+    checkpoint, config, env = probe.checkpoint, probe.config, probe.env
+    algorithm, normalizer = probe.agent.algorithm, probe.agent.normalizer
     np.set_printoptions(precision=2, suppress=True, sign=" ")
     obs = env.reset(seed=args.seed)
     print(f"{config.env_id}, {checkpoint['counters']['env_steps']} env steps, seed {args.seed}")

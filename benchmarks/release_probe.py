@@ -20,10 +20,7 @@ import numpy as np
 import torch
 import tyro
 
-from hybrid_agents.envs.vector import build_env_kwargs, ensure_registered, make_vector_env
-from hybrid_agents.training.agent import restore_agent
-from hybrid_agents.training.checkpoint import load_checkpoint
-from hybrid_agents.training.config import TrainConfig
+from hybrid_agents.analysis.probe import open_probe
 
 CLASSES = ("success", "never attached", "held to the end", "let go, no success")
 
@@ -82,18 +79,12 @@ def run_episode(env, agent, seed: int) -> dict:
 def main(args: Args) -> None:
     if args.episodes < 1:
         raise SystemExit(f"error: --episodes must be >= 1, got {args.episodes}")
-    torch.set_num_threads(1)
-    checkpoint = load_checkpoint(args.checkpoint, "cpu")
-    config = TrainConfig.from_dict(checkpoint["config"])
-    ensure_registered(config.env_id)
-    split = args.object_split or config.object_split
-    env_kwargs = build_env_kwargs(config.robot, split, config.env_kwargs)
-    env = make_vector_env(config.env_id, 1, env_kwargs, sim_backend=config.sim_backend,
-                          max_episode_steps=config.max_episode_steps)  # fmt: skip
-    agent = restore_agent(checkpoint, env.obs_dim, env.spec, "cpu", args.first_seed)
+    probe = open_probe(args.checkpoint, args.object_split, args.first_seed)
+    env, agent = probe.env, probe.agent
     results = [run_episode(env, agent, args.first_seed + i) for i in range(args.episodes)]
     env.close()
-    print(f"{config.env_id}, {checkpoint['counters']['env_steps']} env steps, split {split}, "
+    steps = probe.checkpoint["counters"]["env_steps"]
+    print(f"{probe.config.env_id}, {steps} env steps, split {probe.split}, "
           f"reset seeds {args.first_seed}-{args.first_seed + args.episodes - 1}")  # fmt: skip
     for kind in CLASSES:
         chosen = [r for r in results if r["class"] == kind]

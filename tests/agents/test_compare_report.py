@@ -1,7 +1,6 @@
 """The algorithm comparison's bookkeeping (benchmarks/compare_algorithms.py): finished runs are
 reused only for the same settings, and the bias table orders what it measured against theory."""
 
-import importlib.util
 import json
 import shutil
 import sys
@@ -11,16 +10,12 @@ import pytest
 
 from hybrid_agents.algorithms.common import AlgorithmConfig
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "compare_algorithms.py"
+from .helpers import load_benchmark
 
 
 @pytest.fixture(scope="module")
 def compare():
-    spec = importlib.util.spec_from_file_location("compare_algorithms", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("compare_algorithms")
 
 
 def test_a_result_is_reused_only_for_the_same_steps_and_trials(compare, tmp_path):

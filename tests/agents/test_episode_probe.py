@@ -1,23 +1,14 @@
 """benchmarks/episode_probe.py on a tiny toy run: one line per step, with the mode head's
 pre-bound logits over their bound, and how the episode ended."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 from hybrid_agents.training.off_policy import train
 
-from .helpers import tiny_config
-
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "episode_probe.py"
+from .helpers import load_benchmark, tiny_config
 
 
 def test_probe_prints_each_step_with_the_saturation_of_the_mode_head(tmp_path, capsys) -> None:
     train(tiny_config(tmp_path / "run", max_episode_steps=5))
-    spec = importlib.util.spec_from_file_location("episode_probe", SCRIPT)
-    probe = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = probe  # dataclasses look their module up there
-    spec.loader.exec_module(probe)
+    probe = load_benchmark("episode_probe")
     probe.main(probe.Args(checkpoint=str(tmp_path / "run"), seed=0))
     lines = capsys.readouterr().out.splitlines()
     steps = [line for line in lines if " mode " in line]

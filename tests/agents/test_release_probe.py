@@ -1,33 +1,20 @@
 """benchmarks/release_probe.py: every episode of a (tiny) Put run lands in exactly one class,
 and an env without an attach stage is refused by name."""
 
-import importlib.util
 import re
-import sys
-from pathlib import Path
 
 import pytest
 
 from hybrid_agents.training.off_policy import train
 
-from .helpers import tiny_config
-
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "release_probe.py"
-
-
-def load_probe():
-    spec = importlib.util.spec_from_file_location("release_probe", SCRIPT)
-    probe = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = probe  # dataclasses look their module up there
-    spec.loader.exec_module(probe)
-    return probe
+from .helpers import load_benchmark, tiny_config
 
 
 def test_each_put_episode_is_counted_in_one_class(tmp_path, capsys) -> None:
     run = tmp_path / "put"
     train(tiny_config(run, env_id="HybridPut-v1", robot="uf850", max_episode_steps=8,
                       total_env_steps=120, learning_starts=60, checkpoint_interval=60))  # fmt: skip
-    probe = load_probe()
+    probe = load_benchmark("release_probe")
     probe.main(probe.Args(checkpoint=str(run), episodes=3))
     lines = capsys.readouterr().out.splitlines()
     counts = {}
@@ -39,6 +26,6 @@ def test_each_put_episode_is_counted_in_one_class(tmp_path, capsys) -> None:
 
 def test_an_env_without_an_attach_stage_is_refused(tmp_path) -> None:
     train(tiny_config(tmp_path / "toy", max_episode_steps=5))
-    probe = load_probe()
+    probe = load_benchmark("release_probe")
     with pytest.raises(SystemExit, match="stage_attached"):
         probe.main(probe.Args(checkpoint=str(tmp_path / "toy"), episodes=1))
