@@ -6,7 +6,9 @@ Stage rewards (``r``):
 
 - ``approach``: progress of the suction tip toward the target's surface.
 - ``transport``: progress of the held target toward the goal (zero until it is held).
-- ``velocity``: the held target's velocity along the goal direction, clipped, in [-1, 1].
+- ``velocity``: the held target's velocity along the goal direction, clipped, in [-1, 1]. In
+  the ``arrive`` form (env kwarg ``velocity_form="arrive"``) the speed it pays for is capped by
+  a limit that falls to zero at the goal, and speed past the limit costs twice what it pays.
 
 ``approach`` and ``transport`` are written as potential differences, ``r = phi(s') - phi(s)``
 (Ng et al., 1999), and ``phi(s') = 0`` when ``s'`` is a failure. The paper's episodes
@@ -40,6 +42,10 @@ STAGE_TERMS = ("approach", "transport", "velocity")
 PENALTY_TERMS = ("collision", "timeout", "inclination", "jerk", "tilt", "workspace")
 REWARD_MODES = ("dense", "normalized_dense", "sparse", "none")
 REWARD_FORMS = ("progress", "level")
+VELOCITY_FORMS = ("toward_goal", "arrive")
+"""What the ``velocity`` term pays: ``toward_goal`` = the held target's speed toward the goal,
+everywhere; ``arrive`` = the same up to a speed limit that falls to zero at the goal
+(``arrival_velocity``)."""
 """How ``approach`` and ``transport`` pay: ``progress`` = potential differences (paid once, given
 back on a failure); ``level`` = the potentials themselves, paid every step (see ``level_weights``)."""
 
@@ -136,6 +142,28 @@ def combine(
 def success_reward(w: RewardWeights, form: str = "progress", time_limit: int = 100) -> float:
     """The success bonus after scaling: normalized_dense divides by it (a success step ~ 1)."""
     return success_weight(w, form, time_limit) / w.scale
+
+
+def toward_goal_velocity(velocity: torch.Tensor, to_goal: torch.Tensor, max_speed: float = 0.5):
+    """[N] speed along ``to_goal`` (a unit vector) over ``max_speed``, clipped to [-1, 1]."""
+    return ((velocity * to_goal).sum(-1) / max_speed).clamp(-1, 1)
+
+
+def arrival_velocity(
+    velocity: torch.Tensor,
+    to_goal: torch.Tensor,
+    distance: torch.Tensor,
+    max_speed: float = 0.5,
+    slow_radius: float = 0.15,
+) -> torch.Tensor:
+    """[N] in [-1, 1]: speed toward the goal pays as in ``toward_goal_velocity``, but the
+    speed limit falls linearly from ``max_speed`` at ``slow_radius`` to 0 at the goal, and
+    every m/s past it costs 2. A target carried in fast and let go over the goal lands fast
+    and slides; this pays for arriving slowly instead (Put's policies threw their targets)."""
+    limit = max_speed * (distance / slow_radius).clamp(max=1)
+    along = (velocity * to_goal).sum(-1)
+    excess = (torch.linalg.norm(velocity, dim=-1) - limit).clamp(min=0)
+    return ((along - 2 * excess) / max_speed).clamp(-1, 1)
 
 
 def inclination(axis: torch.Tensor) -> torch.Tensor:

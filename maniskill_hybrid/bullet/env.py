@@ -65,6 +65,7 @@ class BulletTaskEnv(TaskCore, gym.Env):
         time_limit: int | None = None,
         failure_keeps_shaping: bool = False,
         reward_form: str = "progress",
+        velocity_form: str = "toward_goal",
         terminate_on: Sequence[str] | None = None,
         obs_mode: str = "state",
         reward_mode: str = "dense",
@@ -90,6 +91,7 @@ class BulletTaskEnv(TaskCore, gym.Env):
             time_limit=time_limit,
             failure_keeps_shaping=failure_keeps_shaping,
             reward_form=reward_form,
+            velocity_form=velocity_form,
             terminate_on=terminate_on,
         )
         self.reward_mode, self.render_mode = reward_mode, render_mode

@@ -60,6 +60,7 @@ class HybridTaskEnv(TaskCore, TaskStateMixin, BaseEnv):
         time_limit: int | None = None,
         failure_keeps_shaping: bool = False,
         reward_form: str = "progress",
+        velocity_form: str = "toward_goal",
         terminate_on: Sequence[str] | None = None,
         **kwargs,
     ):
@@ -77,6 +78,7 @@ class HybridTaskEnv(TaskCore, TaskStateMixin, BaseEnv):
             time_limit=time_limit,
             failure_keeps_shaping=failure_keeps_shaping,
             reward_form=reward_form,
+            velocity_form=velocity_form,
             terminate_on=terminate_on,
         )
         self.arm_class = robot_class(uid)

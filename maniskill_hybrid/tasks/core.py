@@ -98,6 +98,7 @@ class TaskCore:
         time_limit: int | None = None,
         failure_keeps_shaping: bool = False,
         reward_form: str = "progress",
+        velocity_form: str = "toward_goal",
         terminate_on: Sequence[str] | None = None,
     ) -> str:
         """Check and store the task's arguments; returns the robot's registered uid."""
@@ -143,6 +144,12 @@ class TaskCore:
         self.reward_form = reward_form
         """``progress``: stage rewards are potential differences; ``level``: the potentials,
         every step (``maniskill_hybrid.rewards``)."""
+        if velocity_form not in rewards.VELOCITY_FORMS:
+            raise ValueError(
+                f"Unknown velocity_form {velocity_form!r}; allowed: {rewards.VELOCITY_FORMS}"
+            )
+        self.velocity_form = velocity_form
+        """What the ``velocity`` term pays (``rewards.VELOCITY_FORMS``)."""
         if reward_weights is None and reward_form == "level":
             reward_weights = rewards.level_weights()
         self.reward_weights = rewards.RewardWeights.from_any(reward_weights)
@@ -511,9 +518,17 @@ class TaskCore:
         return state.is_grasped
 
     def _velocity_reward(self, state: StepState, object_to_goal: torch.Tensor) -> torch.Tensor:
-        """The held target's speed toward the goal, over 0.5 m/s, clipped to [-1, 1]."""
+        """The target's speed toward the goal, over 0.5 m/s, clipped to [-1, 1], while it is
+        held; in the ``arrive`` form capped near the goal, and counted wherever the holding
+        credit is (Put: after a release in the region too, so a throw's slide costs)."""
         goal_dir = object_to_goal / state.object_to_goal_dist.clamp(min=1e-6)[:, None]
-        return state.is_grasped.float() * ((state.obj_vel * goal_dir).sum(-1) / 0.5).clamp(-1, 1)
+        if self.velocity_form == "arrive":
+            counted = self._holding_credit(state)
+            value = rewards.arrival_velocity(state.obj_vel, goal_dir, state.object_to_goal_dist)
+        else:
+            counted = state.is_grasped
+            value = rewards.toward_goal_velocity(state.obj_vel, goal_dir)
+        return counted.float() * value
 
     def _stages(self, state: StepState) -> dict[str, torch.Tensor]:
         """The task's stage flags of this step, in order (``info["stage_*"]``). An episode's

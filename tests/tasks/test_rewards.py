@@ -214,3 +214,61 @@ def test_level_form_failure_pays_no_level(env_cache):
         ValueError, match=r"Unknown reward_form 'steps'; allowed: \('progress', 'level'\)"
     ):
         env_cache("HybridReach-v1", reward_form="steps")
+
+
+def test_arrival_velocity_caps_speed_near_the_goal():
+    """Against numpy: speed toward the goal pays up to a limit that falls to 0 at the goal,
+    and speed past the limit costs twice what it would pay."""
+    rng = np.random.default_rng(0)
+    velocity = rng.normal(0, 0.4, (64, 3))
+    to_goal = rng.normal(size=(64, 3))
+    to_goal /= np.linalg.norm(to_goal, axis=1, keepdims=True)
+    distance = rng.uniform(0, 0.3, 64)
+    limit = 0.5 * np.minimum(distance / 0.15, 1)
+    excess = np.maximum(np.linalg.norm(velocity, axis=1) - limit, 0)
+    expected = np.clip(((velocity * to_goal).sum(1) - 2 * excess) / 0.5, -1, 1)
+    got = rewards.arrival_velocity(
+        *(torch.tensor(x, dtype=torch.float32) for x in (velocity, to_goal, distance))
+    )
+    np.testing.assert_allclose(got.numpy(), expected, atol=1e-5)
+    toward = torch.tensor([[0.0, 0.0, -1.0]])
+    fast_down = torch.tensor([[0.0, 0.0, -0.5]])
+    assert float(rewards.arrival_velocity(fast_down, toward, torch.tensor([0.3]))) == 1.0
+    assert float(rewards.arrival_velocity(fast_down, toward, torch.tensor([0.0]))) == -1.0
+    still = torch.zeros(1, 3)
+    assert float(rewards.arrival_velocity(still, toward, torch.tensor([0.0]))) == 0.0
+    assert float(rewards.toward_goal_velocity(fast_down, toward)) == 1.0  # paid at any distance
+
+
+def test_put_arrive_form_counts_the_released_target(env_cache):
+    """velocity_form='arrive' on Put: the expert's held steps pay at most what toward_goal pays,
+    and the term goes on counting after the release in the region, where toward_goal is 0."""
+    values = {}
+    for form in rewards.VELOCITY_FORMS:
+        env = env_cache("HybridPut-v1", velocity_form=form)
+        env.reset(seed=1)
+        expert, steps = ScriptedExpert(env), []
+        for _ in range(100):
+            _, _, terminated, truncated, info = env.step(expert.act())
+            steps.append(
+                (
+                    float(info["reward_velocity"][0]),
+                    bool(info["is_grasped"][0]),
+                    bool(info["stage_released_in_region"][0]),
+                )
+            )
+            if bool(terminated[0] or truncated[0]):
+                break
+        assert bool(info["success"][0])
+        values[form] = steps
+    toward, arrive = values["toward_goal"], values["arrive"]
+    assert len(toward) == len(arrive)  # the term changes the reward, not the episode
+    assert all(a[0] <= t[0] + 1e-6 for t, a in zip(toward, arrive) if t[1])
+    released = [(t[0], a[0]) for t, a in zip(toward, arrive) if t[2]]
+    assert released and all(t == 0.0 for t, _ in released)
+    assert any(a != 0.0 for _, a in released)  # the falling target is counted
+    with pytest.raises(
+        ValueError,
+        match=r"Unknown velocity_form 'fast'; allowed: \('toward_goal', 'arrive'\)",
+    ):
+        env_cache("HybridPut-v1", velocity_form="fast")
