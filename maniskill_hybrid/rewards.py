@@ -42,12 +42,12 @@ STAGE_TERMS = ("approach", "transport", "velocity")
 PENALTY_TERMS = ("collision", "timeout", "inclination", "jerk", "tilt", "workspace")
 REWARD_MODES = ("dense", "normalized_dense", "sparse", "none")
 REWARD_FORMS = ("progress", "level")
+"""How ``approach`` and ``transport`` pay: ``progress`` = potential differences (paid once, given
+back on a failure); ``level`` = the potentials themselves, paid every step (see ``level_weights``)."""
 VELOCITY_FORMS = ("toward_goal", "arrive")
 """What the ``velocity`` term pays: ``toward_goal`` = the held target's speed toward the goal,
 everywhere; ``arrive`` = the same up to a speed limit that falls to zero at the goal
 (``arrival_velocity``)."""
-"""How ``approach`` and ``transport`` pay: ``progress`` = potential differences (paid once, given
-back on a failure); ``level`` = the potentials themselves, paid every step (see ``level_weights``)."""
 
 
 @dataclass(frozen=True)
