@@ -8,7 +8,8 @@ Stage rewards (``r``):
 - ``transport``: progress of the held target toward the goal (zero until it is held).
 - ``velocity``: the held target's velocity along the goal direction, clipped, in [-1, 1]. In
   the ``arrive`` form (env kwarg ``velocity_form="arrive"``) the speed it pays for is capped by
-  a limit that falls to zero at the goal, and speed past the limit costs twice what it pays.
+  a limit that falls to zero at the goal, and speed past the limit costs twice what it pays;
+  ``arrive_xy`` does the same in the table's plane, so lifting and lowering are not charged.
 
 ``approach`` and ``transport`` are written as potential differences, ``r = phi(s') - phi(s)``
 (Ng et al., 1999), and ``phi(s') = 0`` when ``s'`` is a failure. The paper's episodes
@@ -44,10 +45,11 @@ REWARD_MODES = ("dense", "normalized_dense", "sparse", "none")
 REWARD_FORMS = ("progress", "level")
 """How ``approach`` and ``transport`` pay: ``progress`` = potential differences (paid once, given
 back on a failure); ``level`` = the potentials themselves, paid every step (see ``level_weights``)."""
-VELOCITY_FORMS = ("toward_goal", "arrive")
+VELOCITY_FORMS = ("toward_goal", "arrive", "arrive_xy")
 """What the ``velocity`` term pays: ``toward_goal`` = the held target's speed toward the goal,
 everywhere; ``arrive`` = the same up to a speed limit that falls to zero at the goal
-(``arrival_velocity``)."""
+(``arrival_velocity``); ``arrive_xy`` = ``arrive`` on the velocity's and the goal offset's
+horizontal parts (for goals on the table, whose 3-D direction points down into the lift)."""
 
 
 @dataclass(frozen=True)

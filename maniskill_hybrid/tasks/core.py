@@ -519,16 +519,18 @@ class TaskCore:
 
     def _velocity_reward(self, state: StepState, object_to_goal: torch.Tensor) -> torch.Tensor:
         """The target's speed toward the goal, over 0.5 m/s, clipped to [-1, 1], while it is
-        held; in the ``arrive`` form capped near the goal, and counted wherever the holding
+        held; in the ``arrive`` forms capped near the goal, and counted wherever the holding
         credit is (Put: after a release in the region too, so a throw's slide costs)."""
-        goal_dir = object_to_goal / state.object_to_goal_dist.clamp(min=1e-6)[:, None]
-        if self.velocity_form == "arrive":
-            counted = self._holding_credit(state)
-            value = rewards.arrival_velocity(state.obj_vel, goal_dir, state.object_to_goal_dist)
-        else:
-            counted = state.is_grasped
-            value = rewards.toward_goal_velocity(state.obj_vel, goal_dir)
-        return counted.float() * value
+        if self.velocity_form == "toward_goal":
+            goal_dir = object_to_goal / state.object_to_goal_dist.clamp(min=1e-6)[:, None]
+            return state.is_grasped.float() * rewards.toward_goal_velocity(state.obj_vel, goal_dir)
+        planar = self.velocity_form == "arrive_xy"
+        offset = object_to_goal[:, :2] if planar else object_to_goal
+        velocity = state.obj_vel[:, :2] if planar else state.obj_vel
+        distance = torch.linalg.norm(offset, dim=-1)
+        goal_dir = offset / distance.clamp(min=1e-6)[:, None]
+        value = rewards.arrival_velocity(velocity, goal_dir, distance)
+        return self._holding_credit(state).float() * value
 
     def _stages(self, state: StepState) -> dict[str, torch.Tensor]:
         """The task's stage flags of this step, in order (``info["stage_*"]``). An episode's

@@ -242,7 +242,8 @@ def test_arrival_velocity_caps_speed_near_the_goal():
 
 def test_put_arrive_form_counts_the_released_target(env_cache):
     """velocity_form='arrive' on Put: the expert's held steps pay at most what toward_goal pays,
-    and the term goes on counting after the release in the region, where toward_goal is 0."""
+    and the term goes on counting after the release in the region, where toward_goal is 0;
+    'arrive_xy' counts the same steps but leaves the vertical speed (lift, set-down) free."""
     values = {}
     for form in rewards.VELOCITY_FORMS:
         env = env_cache("HybridPut-v1", velocity_form=form)
@@ -255,20 +256,28 @@ def test_put_arrive_form_counts_the_released_target(env_cache):
                     float(info["reward_velocity"][0]),
                     bool(info["is_grasped"][0]),
                     bool(info["stage_released_in_region"][0]),
+                    info["state_obj_vel"][0].cpu().numpy().copy(),
                 )
             )
             if bool(terminated[0] or truncated[0]):
                 break
         assert bool(info["success"][0])
         values[form] = steps
-    toward, arrive = values["toward_goal"], values["arrive"]
-    assert len(toward) == len(arrive)  # the term changes the reward, not the episode
+    toward, arrive, planar = values["toward_goal"], values["arrive"], values["arrive_xy"]
+    assert len(toward) == len(arrive) == len(planar)  # the term changes the reward only
     assert all(a[0] <= t[0] + 1e-6 for t, a in zip(toward, arrive) if t[1])
     released = [(t[0], a[0]) for t, a in zip(toward, arrive) if t[2]]
     assert released and all(t == 0.0 for t, _ in released)
     assert any(a != 0.0 for _, a in released)  # the falling target is counted
+    # A step of mostly vertical motion (the lift, the set-down, the fall) costs in 3-D only.
+    vertical = [
+        (a[0], p[0])
+        for a, p in zip(arrive, planar)
+        if (a[1] or a[2]) and abs(a[3][2]) > 0.05 and abs(a[3][2]) > 3 * np.linalg.norm(a[3][:2])
+    ]
+    assert vertical and any(p > a + 0.05 for a, p in vertical)
     with pytest.raises(
         ValueError,
-        match=r"Unknown velocity_form 'fast'; allowed: \('toward_goal', 'arrive'\)",
+        match=r"Unknown velocity_form 'fast'; allowed: \('toward_goal', 'arrive', 'arrive_xy'\)",
     ):
         env_cache("HybridPut-v1", velocity_form="fast")
