@@ -5,9 +5,12 @@
 Runs the deterministic policy of a checkpoint on reset seeds ``--first-seed`` onwards and sorts
 each episode into one class: success, never attached, attached and held to the end, or let
 go without success (dropped on the way, or let go in the region and not resting there). For the
-episodes that let go it records the target's speed on the first step without the suction. An evaluation's stage funnel says how many episodes reached a
-stage; this says which of them fail after letting go, on which shapes, and how fast the
-target was moving (docs/benchmarks.md, "Put with a larger success bonus").
+episodes that let go it records, on the first step without the suction, the target's speed
+(and its horizontal and vertical parts), its height above the goal (its resting height) and
+its horizontal distance from the goal. An evaluation's stage funnel says how many episodes
+reached a stage; this says which of them fail after letting go, on which shapes, and whether
+the target was thrown (fast sideways), dropped (from high up) or set down (docs/benchmarks.md,
+"Put with a larger success bonus").
 """
 
 from __future__ import annotations
@@ -23,6 +26,14 @@ import tyro
 from hybrid_agents.analysis.probe import open_probe
 
 CLASSES = ("success", "never attached", "held to the end", "let go, no success")
+LET_GO = {
+    "speed": "speed m/s",
+    "horizontal": "horizontal m/s",
+    "vertical": "vertical m/s",
+    "height": "height m",
+    "xy_distance": "xy distance m",
+}
+"""What `run_episode` records at the let-go (key -> column title)."""
 
 
 @dataclass
@@ -40,9 +51,24 @@ def _scalar(infos: dict, key: str) -> np.ndarray:
     return np.asarray(infos[key]).reshape(-1)
 
 
+def let_go_state(infos: dict, goal: np.ndarray) -> dict[str, float]:
+    """The target's motion and place on the first step without the suction (keys: LET_GO)."""
+    velocity = _scalar(infos, "state_obj_vel")[:3]
+    position = _scalar(infos, "state_obj")[:3]
+    return {
+        "speed": float(np.linalg.norm(velocity)),
+        "horizontal": float(np.linalg.norm(velocity[:2])),
+        "vertical": float(velocity[2]),
+        "height": float(position[2] - goal[2]),
+        "xy_distance": float(np.linalg.norm(position[:2] - goal[:2])),
+    }
+
+
 def run_episode(env, agent, seed: int) -> dict:
-    """One deterministic episode: its class, category and the target's speed at the first let-go."""
+    """One deterministic episode: its class, category and the target's state at the first let-go."""
     obs = env.reset(seed=seed)
+    goal = getattr(env.env.unwrapped, "goal_pos", None)  # drawn at the reset; None: not a task
+    goal = None if goal is None else goal[0].cpu().numpy().copy()
     attached_before = ever_attached = False
     release = None
     with torch.no_grad():
@@ -59,7 +85,7 @@ def run_episode(env, agent, seed: int) -> dict:
                 )
             attached = bool(_scalar(infos, "stage_attached")[0])
             if attached_before and not attached and release is None:
-                release = float(np.linalg.norm(_scalar(infos, "state_obj_vel")[:3]))
+                release = let_go_state(infos, goal)
             attached_before, ever_attached = attached, ever_attached or attached
             obs = step.obs
             if step.episodes:
@@ -90,12 +116,16 @@ def main(args: Args) -> None:
         chosen = [r for r in results if r["class"] == kind]
         by_category = collections.Counter(r["category"] for r in chosen)
         line = f"{kind:>20}: {len(chosen):3d}"
-        speeds = [r["release"] for r in chosen if r["release"] is not None]
-        if speeds:
-            line += f"  (target speed at the let-go: median {statistics.median(speeds):.2f} m/s)"
         if kind != "success":
             line += "  " + ", ".join(f"{c} {n}" for c, n in by_category.most_common())
         print(line)
+    print("at the let-go (medians):")
+    print(f"{'':>20}  " + "  ".join(f"{title:>14}" for title in LET_GO.values()))
+    for kind in ("success", "let go, no success"):
+        states = [r["release"] for r in results if r["class"] == kind and r["release"]]
+        if states:
+            medians = (statistics.median(s[key] for s in states) for key in LET_GO)
+            print(f"{kind:>20}  " + "  ".join(f"{m:14.3f}" for m in medians))
 
 
 if __name__ == "__main__":

@@ -1,8 +1,10 @@
 """benchmarks/release_probe.py: every episode of a (tiny) Put run lands in exactly one class,
-and an env without an attach stage is refused by name."""
+the let-go state splits the target's motion and place as stated, and an env without an attach
+stage is refused by name."""
 
 import re
 
+import numpy as np
 import pytest
 
 from hybrid_agents.training.off_policy import train
@@ -18,10 +20,24 @@ def test_each_put_episode_is_counted_in_one_class(tmp_path, capsys) -> None:
     probe.main(probe.Args(checkpoint=str(run), episodes=3))
     lines = capsys.readouterr().out.splitlines()
     counts = {}
-    for line in lines[1:]:
+    for line in lines[1 : 1 + len(probe.CLASSES)]:
         kind, rest = line.strip().split(":", 1)
         counts[kind] = int(re.match(r"\s*(\d+)", rest).group(1))
     assert set(counts) == set(probe.CLASSES) and sum(counts.values()) == 3
+    assert lines[1 + len(probe.CLASSES)] == "at the let-go (medians):"
+
+
+def test_let_go_state_splits_motion_and_place() -> None:
+    probe = load_benchmark("release_probe")
+    infos = {
+        "state_obj_vel": np.array([[0.3, -0.4, -0.2]]),
+        "state_obj": np.array([[0.13, 0.04, 0.1, 1, 0, 0, 0]]),
+    }
+    state = probe.let_go_state(infos, goal=np.array([0.1, 0.0, 0.02]))
+    assert set(state) == set(probe.LET_GO)
+    assert state["speed"] == pytest.approx(np.sqrt(0.29))
+    assert state["horizontal"] == pytest.approx(0.5) and state["vertical"] == pytest.approx(-0.2)
+    assert state["height"] == pytest.approx(0.08) and state["xy_distance"] == pytest.approx(0.05)
 
 
 def test_an_env_without_an_attach_stage_is_refused(tmp_path) -> None:
