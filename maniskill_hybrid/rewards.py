@@ -7,8 +7,8 @@ Stage rewards (``r``):
 - ``approach``: progress of the suction tip toward the target's surface.
 - ``transport``: progress of the held target toward the goal (zero until it is held).
 - ``velocity``: the held target's velocity along the goal direction, clipped, in [-1, 1]. In
-  the ``arrive`` form (env kwarg ``velocity_form="arrive"``) the speed it pays for is capped by
-  a limit that falls to zero at the goal, and speed past the limit costs twice what it pays;
+  the ``arrive`` form (env kwarg ``velocity_form="arrive"``) speed past a limit that falls to
+  zero at the goal costs twice what speed toward it pays;
   ``arrive_xy`` does the same in the table's plane, so lifting and lowering are not charged.
 
 ``approach`` and ``transport`` are written as potential differences, ``r = phi(s') - phi(s)``
@@ -47,7 +47,7 @@ REWARD_FORMS = ("progress", "level")
 back on a failure); ``level`` = the potentials themselves, paid every step (see ``level_weights``)."""
 VELOCITY_FORMS = ("toward_goal", "arrive", "arrive_xy")
 """What the ``velocity`` term pays: ``toward_goal`` = the held target's speed toward the goal,
-everywhere; ``arrive`` = the same up to a speed limit that falls to zero at the goal
+everywhere; ``arrive`` = the same, less the speed past a limit that falls to zero at the goal
 (``arrival_velocity``); ``arrive_xy`` = ``arrive`` on the velocity's and the goal offset's
 horizontal parts (for goals on the table, whose 3-D direction points down into the lift)."""
 
@@ -158,11 +158,13 @@ def arrival_velocity(
     max_speed: float = 0.5,
     slow_radius: float = 0.15,
 ) -> torch.Tensor:
-    """[N] in [-1, 1]: speed toward the goal pays as in ``toward_goal_velocity``, but the
-    speed limit falls linearly from ``max_speed`` at ``slow_radius`` to 0 at the goal, and
-    every m/s past it costs 2. A target carried in fast and let go over the goal lands fast
-    and slides; this pays for arriving slowly instead (Put's policies threw their targets)."""
-    limit = max_speed * (distance / slow_radius).clamp(max=1)
+    """[N] in [-1, 1]: speed toward the goal pays as in ``toward_goal_velocity``, but speed
+    past a limit proportional to the distance (``max_speed`` at ``slow_radius``, 0 at the
+    goal) costs 2 per m/s. A target carried in fast and let go over the goal lands fast and
+    slides; this pays for arriving slowly instead (Put's policies threw their targets). The
+    limit has no cap further out: a cap (``max_speed`` beyond ``slow_radius``) also charged
+    fast moves far from the goal, and the policies it trained held the target still."""
+    limit = max_speed * distance / slow_radius
     along = (velocity * to_goal).sum(-1)
     excess = (torch.linalg.norm(velocity, dim=-1) - limit).clamp(min=0)
     return ((along - 2 * excess) / max_speed).clamp(-1, 1)

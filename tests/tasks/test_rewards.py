@@ -217,14 +217,14 @@ def test_level_form_failure_pays_no_level(env_cache):
 
 
 def test_arrival_velocity_caps_speed_near_the_goal():
-    """Against numpy: speed toward the goal pays up to a limit that falls to 0 at the goal,
-    and speed past the limit costs twice what it would pay."""
+    """Against numpy: speed toward the goal pays, and speed past a limit proportional to the
+    distance (0.5 m/s at 0.15 m, 0 at the goal, no cap further out) costs twice what it pays."""
     rng = np.random.default_rng(0)
     velocity = rng.normal(0, 0.4, (64, 3))
     to_goal = rng.normal(size=(64, 3))
     to_goal /= np.linalg.norm(to_goal, axis=1, keepdims=True)
-    distance = rng.uniform(0, 0.3, 64)
-    limit = 0.5 * np.minimum(distance / 0.15, 1)
+    distance = rng.uniform(0, 0.5, 64)
+    limit = 0.5 * distance / 0.15
     excess = np.maximum(np.linalg.norm(velocity, axis=1) - limit, 0)
     expected = np.clip(((velocity * to_goal).sum(1) - 2 * excess) / 0.5, -1, 1)
     got = rewards.arrival_velocity(
@@ -235,6 +235,9 @@ def test_arrival_velocity_caps_speed_near_the_goal():
     fast_down = torch.tensor([[0.0, 0.0, -0.5]])
     assert float(rewards.arrival_velocity(fast_down, toward, torch.tensor([0.3]))) == 1.0
     assert float(rewards.arrival_velocity(fast_down, toward, torch.tensor([0.0]))) == -1.0
+    sideways = torch.tensor([[1.0, 0.0, 0.0]])  # fast, but far away: not charged
+    assert float(rewards.arrival_velocity(sideways, toward, torch.tensor([0.6]))) == 0.0
+    assert float(rewards.arrival_velocity(sideways, toward, torch.tensor([0.1]))) == -1.0
     still = torch.zeros(1, 3)
     assert float(rewards.arrival_velocity(still, toward, torch.tensor([0.0]))) == 0.0
     assert float(rewards.toward_goal_velocity(fast_down, toward)) == 1.0  # paid at any distance
