@@ -163,7 +163,7 @@ def arrival_velocity(
     goal) costs 2 per m/s. A target carried in fast and let go over the goal lands fast and
     slides; this pays for arriving slowly instead (Put's policies threw their targets). The
     limit has no cap further out: a cap (``max_speed`` beyond ``slow_radius``) also charged
-    fast moves far from the goal, and the policies it trained held the target still."""
+    fast moves far from the goal, and the Put policies it trained were slow to carry."""
     limit = max_speed * distance / slow_radius
     along = (velocity * to_goal).sum(-1)
     excess = (torch.linalg.norm(velocity, dim=-1) - limit).clamp(min=0)
