@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import copy
 from dataclasses import replace
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import torch
 from torch.nn import functional as F
@@ -39,11 +39,8 @@ from hybrid_agents.algorithms.hybrid_td3 import make_adam
 from hybrid_agents.algorithms.networks import mlp
 from hybrid_agents.algorithms.pamdp import (
     BoundedMLP,
-    algorithm_state,
+    ParameterizedActorCritic,
     critic_then_actor_update,
-    explore,
-    linear_epsilon,
-    load_algorithm_state,
     with_inverted_gradients,
 )
 from hybrid_agents.envs.spaces import HybridActionSpec
@@ -68,10 +65,12 @@ def random_scores_choosing(
     return u
 
 
-class PADDPG:
+class PADDPG(ParameterizedActorCritic):
     """Scores + parameters actor, one critic Q(s, scores, parameters), DDPG updates."""
 
     name: ClassVar[str] = "paddpg"
+    networks = ("actor", "critic", "actor_target", "critic_target")
+    optimizers = {"actor_optimizer": "actor_lr", "critic_optimizer": "critic_lr"}
     max_grad_norm: ClassVar[float] = 10.0
     """Gradient-norm clip of both networks (the reference code's 10; 0 turns it off)."""
 
@@ -98,10 +97,6 @@ class PADDPG:
         self.critic_optimizer = make_adam(self.critic.parameters(), config.critic_lr)
         self.num_updates = 0
 
-    @property
-    def epsilon(self) -> float:
-        return linear_epsilon(self.config, self.num_updates)
-
     def _split(self, out: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Actor output [B, K + C] -> (scores [B, K], parameters [B, C])."""
         return out[:, : self.spec.num_modes], out[:, self.spec.num_modes :]
@@ -119,14 +114,7 @@ class PADDPG:
         greedy, params = scores.argmax(-1), params.clamp(-1.0, 1.0)
         if deterministic:
             return greedy, params
-        return explore(
-            greedy,
-            params,
-            self.epsilon,
-            self.config.exploration_noise,
-            self.spec.num_modes,
-            self.generator,
-        )
+        return self._explore(greedy, params)
 
     @torch.no_grad()
     def act_with_mode_inputs(
@@ -135,10 +123,7 @@ class PADDPG:
         """The exploring action and the scores it came from, as (d + 1) / 2 in [0, 1]^K."""
         scores, params = self._split(self.actor(obs))
         greedy = scores.argmax(-1)
-        a_d, a_c = explore(
-            greedy, params.clamp(-1.0, 1.0), self.epsilon, self.config.exploration_noise,
-            self.spec.num_modes, self.generator,
-        )  # fmt: skip
+        a_d, a_c = self._explore(greedy, params.clamp(-1.0, 1.0))
         own = (scores.clamp(-1.0, 1.0) + 1.0) / 2.0
         explored = random_scores_choosing(a_d, self.spec.num_modes, self.generator)
         return a_d, a_c, torch.where((a_d == greedy)[:, None], own, explored)
@@ -178,28 +163,3 @@ class PADDPG:
             self, self.critic, self.critic_target, self.critic_optimizer, critic_loss,
             batch.observations, q, y,
         )  # fmt: skip
-
-    def compile(self) -> None:
-        """torch.compile the network forwards; parameter names (and checkpoints) stay the same."""
-        for net in (self.actor, self.critic, self.actor_target, self.critic_target):
-            net.forward = torch.compile(net.forward)
-
-    _MODULES: ClassVar[tuple[str, ...]] = (
-        "actor",
-        "critic",
-        "actor_target",
-        "critic_target",
-        "actor_optimizer",
-        "critic_optimizer",
-    )
-
-    def state_dict(self) -> dict[str, Any]:
-        return algorithm_state(self, self._MODULES)
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        load_algorithm_state(
-            self,
-            state,
-            self._MODULES,
-            {"actor_optimizer": self.config.actor_lr, "critic_optimizer": self.config.critic_lr},
-        )

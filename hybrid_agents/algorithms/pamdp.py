@@ -10,13 +10,15 @@
   which shrinks the step as p nears a bound and reverses it once p is past one. Actions are
   stored scaled to [-1, 1], so the bounds are -1 and 1 for every output.
 - A ReLU MLP with an optional tanh: tanh bounds the output when inverting gradients are off.
-- Polyak averaging, a clipped optimiser step and the checkpoint state, the same for all three.
+- Polyak averaging, a clipped optimiser step and the checkpoint state, the same for all three;
+  `ParameterizedActorCritic` gives P-DQN and PA-DDPG the members that differ only in which
+  networks and optimisers they hold (epsilon, exploring, compile, checkpoint state).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import torch
 from torch import nn
@@ -166,3 +168,44 @@ def load_algorithm_state(
     for name, lr in learning_rates.items():
         for group in getattr(algo, name).param_groups:
             group["lr"] = lr
+
+
+class ParameterizedActorCritic:
+    """What P-DQN and PA-DDPG share beyond their update: the epsilon schedule, exploring
+    around a greedy action, `torch.compile`, and the checkpoint state. A subclass names its
+    networks in `networks` and its optimisers in `optimizers`, each with the config field of
+    its learning rate; `config`, `spec`, `generator` and `num_updates` are set by its init."""
+
+    networks: ClassVar[tuple[str, ...]]
+    optimizers: ClassVar[dict[str, str]]
+    """Optimiser attribute -> the AlgorithmConfig field of its learning rate."""
+
+    @property
+    def epsilon(self) -> float:
+        return linear_epsilon(self.config, self.num_updates)
+
+    def _explore(
+        self, greedy: torch.Tensor, params: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Epsilon-greedy modes around `greedy`, `params` + Gaussian noise (clamped)."""
+        return explore(
+            greedy,
+            params,
+            self.epsilon,
+            self.config.exploration_noise,
+            self.spec.num_modes,
+            self.generator,
+        )
+
+    def compile(self) -> None:
+        """torch.compile the network forwards; parameter names (and checkpoints) stay the same."""
+        for name in self.networks:
+            net = getattr(self, name)
+            net.forward = torch.compile(net.forward)
+
+    def state_dict(self) -> dict[str, Any]:
+        return algorithm_state(self, (*self.networks, *self.optimizers))
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        rates = {name: getattr(self.config, field) for name, field in self.optimizers.items()}
+        load_algorithm_state(self, state, (*self.networks, *self.optimizers), rates)

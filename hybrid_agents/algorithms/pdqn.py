@@ -31,7 +31,7 @@ from __future__ import annotations
 import copy
 from collections.abc import Sequence
 from dataclasses import replace
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import torch
 from torch import nn
@@ -42,11 +42,8 @@ from hybrid_agents.algorithms.hybrid_td3 import make_adam
 from hybrid_agents.algorithms.networks import mlp
 from hybrid_agents.algorithms.pamdp import (
     BoundedMLP,
-    algorithm_state,
+    ParameterizedActorCritic,
     critic_then_actor_update,
-    explore,
-    linear_epsilon,
-    load_algorithm_state,
     with_inverted_gradients,
 )
 from hybrid_agents.envs.spaces import HybridActionSpec
@@ -66,10 +63,12 @@ class QNetwork(nn.Module):
         return self.net(torch.cat([obs, params], dim=-1))
 
 
-class PDQN:
+class PDQN(ParameterizedActorCritic):
     """Q-network over all parameters, deterministic parameter actor, epsilon-greedy modes."""
 
     name: ClassVar[str] = "pdqn"
+    networks = ("actor", "q_network", "actor_target", "q_target")
+    optimizers = {"actor_optimizer": "actor_lr", "q_optimizer": "critic_lr"}
     q_network_class: ClassVar[type[QNetwork]] = QNetwork
     max_grad_norm: ClassVar[float] = 10.0
     """Gradient-norm clip of both networks (the reference code's 10; 0 turns it off)."""
@@ -98,10 +97,6 @@ class PDQN:
         self.q_optimizer = make_adam(self.q_network.parameters(), config.critic_lr)
         self.num_updates = 0
 
-    @property
-    def epsilon(self) -> float:
-        return linear_epsilon(self.config, self.num_updates)
-
     @torch.no_grad()
     def act(
         self, obs: torch.Tensor, deterministic: bool = False
@@ -111,14 +106,7 @@ class PDQN:
         greedy = self.q_network(obs, params).argmax(-1)
         if deterministic:
             return greedy, params
-        return explore(
-            greedy,
-            params,
-            self.epsilon,
-            self.config.exploration_noise,
-            self.spec.num_modes,
-            self.generator,
-        )
+        return self._explore(greedy, params)
 
     @torch.no_grad()
     def predict_q(self, obs: torch.Tensor, a_c: torch.Tensor, a_d: torch.Tensor) -> torch.Tensor:
@@ -145,29 +133,4 @@ class PDQN:
         q_loss = F.mse_loss(q, y)
         return critic_then_actor_update(
             self, self.q_network, self.q_target, self.q_optimizer, q_loss, batch.observations, q, y
-        )
-
-    def compile(self) -> None:
-        """torch.compile the network forwards; parameter names (and checkpoints) stay the same."""
-        for net in (self.actor, self.q_network, self.actor_target, self.q_target):
-            net.forward = torch.compile(net.forward)
-
-    _MODULES: ClassVar[tuple[str, ...]] = (
-        "actor",
-        "q_network",
-        "actor_target",
-        "q_target",
-        "actor_optimizer",
-        "q_optimizer",
-    )
-
-    def state_dict(self) -> dict[str, Any]:
-        return algorithm_state(self, self._MODULES)
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        load_algorithm_state(
-            self,
-            state,
-            self._MODULES,
-            {"actor_optimizer": self.config.actor_lr, "q_optimizer": self.config.critic_lr},
         )
