@@ -362,6 +362,17 @@ def test_checkpoint_round_trip(cls: type) -> None:
         torch.testing.assert_close(a, b, rtol=0, atol=0)
 
 
+@pytest.mark.parametrize(("cls", "critic"), [(PDQN, "q"), (MPDQN, "q"), (PADDPG, "critic")])
+def test_checkpoint_keys(cls: type, critic: str) -> None:
+    """The checkpoint's keys, so that runs saved by earlier versions still load."""
+    algo = make_algorithm(cls, SPACES["K3_per_mode"])
+    net = "q_network" if critic == "q" else "critic"
+    assert set(algo.state_dict()) == {
+        "actor", net, "actor_target", f"{critic}_target", "actor_optimizer",
+        f"{critic}_optimizer", "generator", "num_updates",
+    }  # fmt: skip
+
+
 def test_registered_names() -> None:
     assert (get_algorithm("pdqn"), get_algorithm("mpdqn"), get_algorithm("paddpg")) == (
         PDQN,
