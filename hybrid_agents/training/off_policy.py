@@ -49,8 +49,7 @@ from hybrid_agents.training.run import (
     Run,
     Window,
     crossed,
-    evaluate,
-    log_window,
+    periodic_work,
     progress_bar,
     show_progress,
     train_run,
@@ -259,15 +258,6 @@ def _loop(run: _Run) -> None:
                 window.losses.setdefault(name, []).append(value)
         if progress is not None:
             show_progress(progress, envs.num_envs, counters, step.episodes, recent_success)
-        if crossed(before, counters["env_steps"], config.log_interval):
-            log_window(run, window, {"train/buffer_size": len(run.buffer)})
-            window = Window()
-        if (
-            crossed(before, counters["env_steps"], config.eval_interval)
-            and counters["env_steps"] < config.total_env_steps
-        ):
-            run.last_eval = evaluate(run)
-        if crossed(before, counters["env_steps"], config.checkpoint_interval):
-            run.save(run.checkpoint_dir / LAST_CHECKPOINT)
+        window = periodic_work(run, window, before, {"train/buffer_size": len(run.buffer)})
     if progress is not None:
         progress.close()

@@ -37,16 +37,13 @@ from typing import Any
 import torch
 
 from hybrid_agents.algorithms import get_algorithm
-from hybrid_agents.training.checkpoint import LAST_CHECKPOINT
 from hybrid_agents.training.config import TrainConfig
 from hybrid_agents.training.presets import task_defaults
 from hybrid_agents.training.rollout_buffer import RolloutBuffer
 from hybrid_agents.training.run import (
     Run,
     Window,
-    crossed,
-    evaluate,
-    log_window,
+    periodic_work,
     progress_bar,
     show_progress,
     train_run,
@@ -168,15 +165,6 @@ def _loop(run: _Run) -> None:
         counters["updates"] += algorithm.num_updates - updates_before
         window.updates += algorithm.num_updates - updates_before
 
-        if crossed(before, counters["env_steps"], config.log_interval):
-            log_window(run, window)
-            window = Window()
-        if (
-            crossed(before, counters["env_steps"], config.eval_interval)
-            and counters["env_steps"] < config.total_env_steps
-        ):
-            run.last_eval = evaluate(run)
-        if crossed(before, counters["env_steps"], config.checkpoint_interval):
-            run.save(run.checkpoint_dir / LAST_CHECKPOINT)
+        window = periodic_work(run, window, before)
     if progress is not None:
         progress.close()

@@ -364,6 +364,24 @@ def log_window(run: Run, window: Window, extra: dict[str, float] | None = None) 
     run.logger.log(run.counters["env_steps"], metrics)
 
 
+def periodic_work(
+    run: Run, window: Window, before: int, extra: dict[str, float] | None = None
+) -> Window:
+    """What the loops do after stepping the envs from env step `before`: log the window, then
+    evaluate, then checkpoint, each when its interval was crossed (no evaluation at the last
+    step: the run's end evaluates). Returns the window to go on filling (a fresh one after a
+    log)."""
+    config, now = run.config, run.counters["env_steps"]
+    if crossed(before, now, config.log_interval):
+        log_window(run, window, extra)
+        window = Window()
+    if crossed(before, now, config.eval_interval) and now < config.total_env_steps:
+        run.last_eval = evaluate(run)
+    if crossed(before, now, config.checkpoint_interval):
+        run.save(run.checkpoint_dir / LAST_CHECKPOINT)
+    return window
+
+
 def crossed(before: int, after: int, interval: int) -> bool:
     """Whether the steps from `before` to `after` passed a multiple of `interval`."""
     return interval > 0 and after // interval > before // interval
