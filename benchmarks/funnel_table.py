@@ -9,8 +9,11 @@ every episode the trainer finished, with exploration), ``eval`` the evaluations
 (``eval/funnel/*``, ``eval/success_rate``: 20 deterministic episodes each by default). Each
 cell is the mean of the run's logged values whose step falls in the window (``(end - window,
 end]``). The evaluations are few episodes each; the training windows hold hundreds, so two
-runs' funnels differ there for real sooner, though exploration lowers every stage. Prints one
-markdown table: a row per run and stage, a column per window.
+runs' funnels differ there for real sooner, though exploration lowers every stage.
+``--terms`` adds rows of reward terms (their per-episode sums, ``*/reward_terms/*``, in info
+units before the weights), e.g. ``--terms approach collision`` to see a policy that hovers
+near its target without touching anything. Prints one markdown table: a row per run and stage
+(then term), a column per window.
 """
 
 from __future__ import annotations
@@ -22,9 +25,11 @@ import numpy as np
 import tyro
 
 from hybrid_agents.training.logger import CSV_NAME, read_metrics
+from maniskill_hybrid.rewards import PENALTY_TERMS, STAGE_TERMS
 
 SOURCES = ("train", "eval")
 STAGES = ("approached", "attached", "carried", "near_goal", "released_in_region", "success")
+TERMS = STAGE_TERMS + PENALTY_TERMS
 
 
 @dataclass
@@ -40,10 +45,16 @@ class Args:
     first multiple of --window at or past it."""
     stages: tuple[str, ...] = ("attached", "carried", "near_goal", "released_in_region", "success")
     """Which stages (of STAGES) make the rows, in order."""
+    terms: tuple[str, ...] = ()
+    """Reward terms (of TERMS) whose per-episode sums make more rows, after the stages."""
 
 
 def metric_name(source: str, stage: str) -> str:
     return f"{source}/success_rate" if stage == "success" else f"{source}/funnel/{stage}"
+
+
+def term_name(source: str, term: str) -> str:
+    return f"{source}/reward_terms/{term}"
 
 
 def windowed(steps: list[int], values: list[float], window: int, ends: list[int]) -> list[float]:
@@ -66,6 +77,9 @@ def check(args: Args) -> None:
     bad = [s for s in args.stages if s not in STAGES]
     if bad:
         raise SystemExit(f"error: unknown stage(s) {bad}; allowed: {', '.join(STAGES)}")
+    bad = [t for t in args.terms if t not in TERMS]
+    if bad:
+        raise SystemExit(f"error: unknown reward term(s) {bad}; allowed: {', '.join(TERMS)}")
     if args.window < 1:
         raise SystemExit(f"error: --window must be >= 1, got {args.window}")
     missing = [str(r) for r in args.runs if not (r / CSV_NAME).is_file()]
@@ -80,12 +94,14 @@ def table(args: Args) -> list[str]:
     ends = list(range(args.window, -(-last // args.window) * args.window + 1, args.window))
     lines = ["| run | stage | " + " | ".join(_step(e) for e in ends) + " |"]
     lines.append("|---|---|" + "---|" * len(ends))
+    rows = [(stage, metric_name(args.source, stage)) for stage in args.stages]
+    rows += [(f"{term} (sum)", term_name(args.source, term)) for term in args.terms]
     for run, metrics in series.items():
-        for stage in args.stages:
-            steps, values = metrics.get(metric_name(args.source, stage), ([], []))
+        for label, name in rows:
+            steps, values = metrics.get(name, ([], []))
             cells = windowed(steps, values, args.window, ends)
             text = " | ".join("" if np.isnan(c) else f"{c:.2f}" for c in cells)
-            lines.append(f"| {run} | {stage} | {text} |")
+            lines.append(f"| {run} | {label} | {text} |")
     return lines
 
 

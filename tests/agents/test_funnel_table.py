@@ -37,12 +37,32 @@ def test_cells_are_window_means_per_stage(tmp_path) -> None:
     assert funnel.table(args)[2].endswith("| attached | 1.00 |")
 
 
+def test_term_rows_follow_the_stages(tmp_path) -> None:
+    funnel = load_benchmark("funnel_table")
+    _write_metrics(
+        tmp_path / "a",
+        [
+            (10, "train/funnel/approached", 0.1),
+            (10, "train/reward_terms/collision", 2.0),
+            (20, "train/reward_terms/collision", 4.0),
+            (20, "eval/reward_terms/collision", 9.0),
+        ],
+    )
+    args = funnel.Args(
+        runs=(tmp_path / "a",), window=20, stages=("approached",), terms=("collision",)
+    )
+    lines = funnel.table(args)
+    assert lines[2].endswith("| approached | 0.10 |")
+    assert lines[3].endswith("| collision (sum) | 3.00 |")  # train rows only, window mean
+
+
 @pytest.mark.parametrize(
     ("field", "value", "message"),
     [
         ("source", "test", "--source 'test' is not one of train, eval"),
         ("stages", ("lifted",), "unknown stage\\(s\\) \\['lifted'\\]"),
         ("window", 0, "--window must be >= 1, got 0"),
+        ("terms", ("speed",), "unknown reward term\\(s\\) \\['speed'\\]; allowed: approach"),
     ],
 )
 def test_bad_input_is_refused_by_name(tmp_path, field, value, message) -> None:
