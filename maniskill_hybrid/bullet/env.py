@@ -67,6 +67,7 @@ class BulletTaskEnv(TaskCore, gym.Env):
         reward_form: str = "progress",
         velocity_form: str = "toward_goal",
         terminate_on: Sequence[str] | None = None,
+        collision_contacts: Sequence[str] | None = None,
         obs_mode: str = "state",
         reward_mode: str = "dense",
         render_mode: str | None = None,
@@ -93,6 +94,7 @@ class BulletTaskEnv(TaskCore, gym.Env):
             reward_form=reward_form,
             velocity_form=velocity_form,
             terminate_on=terminate_on,
+            collision_contacts=collision_contacts,
         )
         self.reward_mode, self.render_mode = reward_mode, render_mode
         self.arm_class = robot_class(uid)

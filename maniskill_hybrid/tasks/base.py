@@ -62,6 +62,7 @@ class HybridTaskEnv(TaskCore, TaskStateMixin, BaseEnv):
         reward_form: str = "progress",
         velocity_form: str = "toward_goal",
         terminate_on: Sequence[str] | None = None,
+        collision_contacts: Sequence[str] | None = None,
         **kwargs,
     ):
         check_maniskill_kwargs(kwargs)
@@ -80,6 +81,7 @@ class HybridTaskEnv(TaskCore, TaskStateMixin, BaseEnv):
             reward_form=reward_form,
             velocity_form=velocity_form,
             terminate_on=terminate_on,
+            collision_contacts=collision_contacts,
         )
         self.arm_class = robot_class(uid)
         super().__init__(*args, robot_uids=uid, **kwargs)

@@ -36,6 +36,8 @@ FAIL_REASONS = (
     "object_out_of_workspace",
 )
 """``info["fail_reason"]`` is an index into this tuple (0 = not failed)."""
+CONTACT_NAMES = ("arm_table", "cup_table", "self_collision", "arm_object")
+"""The contact kinds (``contacts.ContactFlags``) that the ``collision`` penalty may count."""
 TABLE_HEIGHT = 0.9196429
 """ManiSkill's table top is z = 0; the floor lies this far below."""
 MAX_DISTRACTORS = 6
@@ -100,6 +102,7 @@ class TaskCore:
         reward_form: str = "progress",
         velocity_form: str = "toward_goal",
         terminate_on: Sequence[str] | None = None,
+        collision_contacts: Sequence[str] | None = None,
     ) -> str:
         """Check and store the task's arguments; returns the robot's registered uid."""
         if not isinstance(robot_uids, str):
@@ -185,6 +188,12 @@ class TaskCore:
         only penalised (``collision``), an object out of the workspace by ``workspace``, and a
         joint limit by nothing. Default: all of them, as in the paper."""
         self._terminating = [name in self.terminate_on for name in FAIL_REASONS[1:]]
+        self.collision_contacts = self._check_names(
+            "collision_contacts", collision_contacts, CONTACT_NAMES, "contact kinds"
+        )
+        """The contacts the ``collision`` penalty counts (``CONTACT_NAMES``). Default: all of
+        them. Leaving out ``cup_table`` stops charging the cup for touching the table, which a
+        noisy approach to a flat target does (the compliant cup, not a rigid link)."""
         self.task_cfg: RobotTaskConfig = ROBOT_TASK_CONFIGS[uid]
         return uid
 
@@ -351,14 +360,20 @@ class TaskCore:
 
     @staticmethod
     def _check_terminate_on(names: Sequence[str] | None) -> tuple[str, ...]:
-        allowed = FAIL_REASONS[1:]
+        return TaskCore._check_names("terminate_on", names, FAIL_REASONS[1:], "failure names")
+
+    @staticmethod
+    def _check_names(
+        kwarg: str, names: Sequence[str] | None, allowed: tuple[str, ...], what: str
+    ) -> tuple[str, ...]:
+        """A subset of ``allowed`` in its order (None: all of it); anything else is refused."""
         if names is None:
             return allowed
         if not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names):
-            raise ValueError(f"terminate_on must be a list of failure names, got {names!r}")
+            raise ValueError(f"{kwarg} must be a list of {what}, got {names!r}")
         unknown = sorted(set(names) - set(allowed))
         if unknown:
-            raise ValueError(f"Unknown terminate_on name(s) {unknown}; allowed: {list(allowed)}")
+            raise ValueError(f"Unknown {kwarg} name(s) {unknown}; allowed: {list(allowed)}")
         return tuple(n for n in allowed if n in names)
 
     @staticmethod
@@ -447,12 +462,7 @@ class TaskCore:
             "approach": stage_reward[:, 0],
             "transport": stage_reward[:, 1],
             "velocity": self._velocity_reward(state, object_to_goal),
-            "collision": (
-                contacts.arm_table
-                | contacts.cup_table
-                | contacts.self_collision
-                | contacts.arm_object
-            ).float(),
+            "collision": self._collision(contacts).float(),
             "timeout": timeout.float(),
             "inclination": rewards.inclination(axis),
             "jerk": rewards.jerk(
@@ -484,6 +494,13 @@ class TaskCore:
         ]
         info.update(state.to_info())
         return info
+
+    def _collision(self, contacts) -> torch.Tensor:
+        """[N] bool: a contact of a kind that ``collision_contacts`` counts."""
+        hit = torch.zeros_like(contacts.arm_table)
+        for name in self.collision_contacts:
+            hit = hit | getattr(contacts, name)
+        return hit
 
     @staticmethod
     def _held_at_goal(state: StepState, threshold: float) -> torch.Tensor:

@@ -75,6 +75,28 @@ def test_contacts_left_out_of_terminate_on_are_only_penalised(env_cache):
     assert not bool(terminated[0])
 
 
+def test_contacts_left_out_of_collision_contacts_cost_nothing(env_cache):
+    env = env_cache(
+        "HybridReach-v1",
+        num_distractors=0,
+        terminate_on=("joint_limit", "object_out_of_workspace"),
+        collision_contacts=("arm_table", "cup_table", "arm_object"),
+    )
+    env.reset(seed=0)
+    set_qpos(env, [0.0, -0.387, -0.78, 0.0, 1.7, 0.0])  # as in the self-collision test
+    fold = {"joint_vel": np.array([0, 0, 0, 0, 0.3, 0], np.float32), "suction": 0}
+    _, info = step_until(env, fold, "self_collision")
+    assert float(info["reward_collision"][0]) == 0.0  # reported in info, not charged
+
+
+def test_bad_collision_contacts_are_refused_with_the_allowed_names():
+    from .conftest import make
+
+    with pytest.raises(ValueError, match="collision_contacts") as err:
+        make("HybridReach-v1", collision_contacts=["cup"])
+    assert "cup_table" in str(err.value) and "arm_object" in str(err.value)
+
+
 @pytest.mark.parametrize(
     "value",
     [["self"], "self_collision", [1], 5],
