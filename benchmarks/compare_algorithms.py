@@ -97,6 +97,9 @@ class Args:
     the report draws into this folder ({algorithm}/seed{N}), beside what it already holds, so
     a sweep split over machines or sessions is reported in one place by ``--report-only
     --out`` there; checkpoints and buffers stay behind."""
+    save_buffer: bool = True
+    """Off-policy runs keep their replay buffer in ``last.pt``, so a run cut with its sweep
+    resumes as if it had not stopped (without it a resumed run refills an empty buffer)."""
     algo: AlgorithmConfig = field(default_factory=AlgorithmConfig)
     """Shared hyperparameters (each algorithm reads the ones it uses)."""
 
@@ -111,6 +114,7 @@ def train_config(args: Args, algorithm: str, seed: int) -> TrainConfig:
         eval_episodes=args.eval_episodes, checkpoint_interval=args.eval_interval,
         progress_bar=False, torch_threads=1, algo=algo, num_envs=args.num_envs, device=args.device,
         object_split="train" if args.robot else None,
+        save_buffer=args.save_buffer and not getattr(ALGORITHMS[algorithm], "on_policy", False),
     )  # fmt: skip
 
 

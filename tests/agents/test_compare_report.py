@@ -74,6 +74,8 @@ def test_a_pick_sweep_runs_on_the_task_preset_with_its_envs_and_device(
         assert getattr(config.algo, name) == value, name
     assert config.replay_ratio == MULTI_STAGE["replay_ratio"]
     assert config.run_dir == str(tmp_path / "tsmpdqn" / "seed2")
+    # A cut sweep resumes its off-policy runs with their buffers; on-policy runs have none.
+    assert config.save_buffer and not compare.train_config(args, "hyppo", 1).save_buffer
 
 
 def _finished_run(compare, root: Path, algorithm: str, seed: int, steps: int) -> None:
