@@ -4,7 +4,8 @@
 env step, learning rates 1e-3). Pick, Move and Put learn with others (docs/benchmarks.md,
 "Multi-stage tasks"): half an update per env step, learning rates 3e-4, LayerNorm critics,
 exploratory modes held for 1..10 steps (1..50 more once an exploratory suction-on attaches),
-the mode head kept out of saturation (`logit_saturation_penalty`),
+the mode head kept out of saturation (`logit_saturation_penalty`), for Pick a wider, correlated
+continuous exploration noise,
 the level reward form (for Put with a larger success bonus), and contacts penalised instead of ending the episode (ending it made a
 crash the cheapest early return, the "crash attractor").
 
@@ -48,7 +49,19 @@ MULTI_STAGE: dict[str, Any] = {
         "logit_saturation_penalty": 1.0,
     },
 }
-"""Pick and Move: the settings of the Pick runs in docs/benchmarks.md."""
+"""Move (and Pick's base): the settings of the Pick runs in docs/benchmarks.md."""
+
+PICK: dict[str, Any] = {
+    **MULTI_STAGE,
+    "algo": {**MULTI_STAGE["algo"], "exploration_noise": 0.3, "exploration_noise_correlation": 0.9},
+}
+"""Pick: the multi-stage settings with wider, correlated continuous exploration noise (std 0.3,
+AR(1) correlation 0.9). With 0.1 and independent draws the deterministic policy of some runs
+stops a few centimetres short of its target and never learns the attach (0% and 41% at 500k
+on seeds 1-2 of an AVX-512 machine, where the same settings gave 93-100% on four seeds of an
+AVX2 one); the wide noise carries those seeds past it (docs/benchmarks.md, "Pick on the
+AVX-512 machine"). Move and Put keep 0.1: Put with the wide noise did worse, Move is unmeasured
+with it."""
 
 PUT: dict[str, Any] = {
     **MULTI_STAGE,
@@ -62,7 +75,7 @@ the level form's bonus (31 a success after scaling) holding the target over the 
 (0.3 a step, 30 discounted) was worth nearly as much, so the policy held; 150 makes it 45."""
 
 TASK_PRESETS: dict[str, dict[str, Any]] = {
-    "HybridPick-v1": MULTI_STAGE,
+    "HybridPick-v1": PICK,
     "HybridMove-v1": MULTI_STAGE,
     "HybridPut-v1": PUT,
 }

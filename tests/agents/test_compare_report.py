@@ -61,7 +61,7 @@ def test_bias_ordering_names_the_reversed_pairs(compare):
 def test_a_pick_sweep_runs_on_the_task_preset_with_its_envs_and_device(
     compare, monkeypatch, tmp_path
 ):
-    from hybrid_agents.training.presets import MULTI_STAGE
+    from hybrid_agents.training.presets import preset_fields
 
     argv = ["compare_algorithms.py", "--env-id", "HybridPick-v1", "--robot", "uf850"]
     argv += ["--num-envs", "4", "--device", "cpu", "--out", str(tmp_path)]
@@ -70,9 +70,10 @@ def test_a_pick_sweep_runs_on_the_task_preset_with_its_envs_and_device(
     config = compare.train_config(args, "tsmpdqn", 2)
     assert (config.num_envs, config.device, config.seed) == (4, "cpu", 2)
     # The task's algorithm settings reach every algorithm of the sweep, not the class defaults.
-    for name, value in MULTI_STAGE["algo"].items():
+    pick = preset_fields("HybridPick-v1")
+    for name, value in pick["algo"].items():
         assert getattr(config.algo, name) == value, name
-    assert config.replay_ratio == MULTI_STAGE["replay_ratio"]
+    assert config.replay_ratio == pick["replay_ratio"]
     assert config.run_dir == str(tmp_path / "tsmpdqn" / "seed2")
     # A cut sweep resumes its off-policy runs with their buffers; on-policy runs have none.
     assert config.save_buffer and not compare.train_config(args, "hyppo", 1).save_buffer

@@ -43,12 +43,19 @@ def without_preset_tag(config: TrainConfig) -> dict:
 MEASURED_PUT = MEASURED_PICK.replace('"jerk": 5}', '"jerk": 5, "success": 150}')
 assert MEASURED_PUT != MEASURED_PICK
 
+# Move keeps the command above; Pick adds the wide correlated noise of "Pick on the AVX-512
+# machine" (docs/benchmarks.md), which took the seeds that froze there to 95% and 100%.
+MEASURED_MOVE = MEASURED_PICK
+MEASURED_PICK_WIDE = (
+    f"{MEASURED_PICK} --algo.exploration-noise 0.3 --algo.exploration-noise-correlation 0.9"
+)
+
 
 @pytest.mark.parametrize(
     ("env_id", "measured"),
     [
-        ("HybridPick-v1", MEASURED_PICK),
-        ("HybridMove-v1", MEASURED_PICK),
+        ("HybridPick-v1", MEASURED_PICK_WIDE),
+        ("HybridMove-v1", MEASURED_MOVE),
         ("HybridPut-v1", MEASURED_PUT),
     ],
 )

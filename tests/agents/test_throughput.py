@@ -5,17 +5,21 @@ import pytest
 
 from hybrid_agents.algorithms.common import AlgorithmConfig
 from hybrid_agents.throughput import ThroughputConfig, algorithm_config, measure
-from hybrid_agents.training.presets import MULTI_STAGE
+from hybrid_agents.training.presets import preset_fields
 
 
 def test_task_takes_the_preset_and_changed_flags_go_over_it():
     assert algorithm_config(ThroughputConfig()) == AlgorithmConfig()
     pick = algorithm_config(ThroughputConfig(task="HybridPick-v1"))
-    for name, value in MULTI_STAGE["algo"].items():
+    for name, value in preset_fields("HybridPick-v1")["algo"].items():
         assert getattr(pick, name) == value, name
+    assert pick.exploration_noise_correlation > 0  # Pick's own noise, not Move's
     smaller = ThroughputConfig(task="HybridPut-v1", algo=AlgorithmConfig(hidden_sizes=(64, 64)))
     assert algorithm_config(smaller).hidden_sizes == (64, 64)
-    assert algorithm_config(smaller).critic_layer_norm == MULTI_STAGE["algo"]["critic_layer_norm"]
+    assert (
+        algorithm_config(smaller).critic_layer_norm
+        == preset_fields("HybridPut-v1")["algo"]["critic_layer_norm"]
+    )
 
 
 def test_a_task_without_a_preset_is_refused_by_name():
