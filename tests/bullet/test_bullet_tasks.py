@@ -215,3 +215,28 @@ def test_flat_box_actions(bullet_envs):
     dict_env.reset(seed=4)
     action = {"joint_vel": flat[:-1], "suction": 1}
     np.testing.assert_allclose(dict_env.step(action)[0], obs_box, atol=1e-6)
+
+
+def test_both_backends_take_the_task_arguments_of_core_with_its_defaults():
+    """The task arguments are spelled out in three signatures (SAPIEN's and PyBullet's
+    constructors, for discoverability, and `TaskCore._configure`, which checks them): they must
+    not drift apart, or one backend would silently train another task."""
+    import inspect
+
+    from maniskill_hybrid.bullet.env import BulletTaskEnv
+    from maniskill_hybrid.tasks.base import HybridTaskEnv
+    from maniskill_hybrid.tasks.core import TaskCore
+
+    def task_parameters(function, skip) -> dict:
+        return {
+            name: p.default
+            for name, p in inspect.signature(function).parameters.items()
+            if name not in skip and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
+        }
+
+    core = task_parameters(TaskCore._configure, {"self", "suction_modes"})
+    sapien = task_parameters(HybridTaskEnv.__init__, {"self"})
+    bullet_only = {"self", "obs_mode", "reward_mode", "render_mode"}
+    bullet = task_parameters(BulletTaskEnv.__init__, bullet_only)
+    assert sapien == core
+    assert bullet == core
