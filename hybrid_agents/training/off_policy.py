@@ -128,6 +128,12 @@ def _add_demonstrations(run: _Run) -> None:
     config = run.config
     if config.demo_episodes <= 0:
         return
+    if config.demo_ratio == 0 and run.checkpoint is not None and len(run.buffer):
+        # A restored replay buffer holds them already (its first rows, unless a full buffer
+        # has overwritten them, as it would have without the stop): adding them again would
+        # put a second copy of every demonstration in the buffer.
+        print("Demonstrations: in the restored replay buffer already")
+        return
     observe = (
         run.agent.normalizer.update
         if config.normalize_observations and run.checkpoint is None

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import pytest
+import torch
 
 from hybrid_agents.algorithms import AlgorithmConfig
 from hybrid_agents.evaluate import EvaluateConfig, run_evaluation
@@ -113,6 +114,28 @@ def test_demonstrations_fill_their_own_buffer(robot_tasks: None, tmp_path: Path)
     metrics = read_metrics(run / CSV_NAME)
     assert metrics["demos/success_rate"][1] == [1.0]  # the scripted expert solves Reach
     assert 2 <= metrics["demos/transitions"][1][0] <= 100  # two episodes of at most 50 steps
+
+
+def test_a_resume_does_not_add_the_demonstrations_twice(robot_tasks: None, tmp_path: Path) -> None:
+    """With --demo-ratio 0 the demonstrations are rows of the replay buffer; a resume that
+    restores the saved buffer finds them there and must not append a second copy."""
+    from hybrid_agents.training.checkpoint import BUFFER_FILE
+    from hybrid_agents.training.logger import CSV_NAME, read_metrics
+
+    run = tmp_path / "demos_resume"
+    settings = dict(
+        env_id="HybridReach-v1", robot="uf850", learning_starts=100, max_episode_steps=50,
+        demo_episodes=2, save_buffer=True, algo=AlgorithmConfig(hidden_sizes=(32, 32)),
+    )  # fmt: skip
+
+    def buffer_rows() -> int:
+        return torch.load(run / "checkpoints" / BUFFER_FILE, weights_only=True)["buffer"]["size"]
+
+    train(tiny_config(run, total_env_steps=120, **settings))
+    demos = int(read_metrics(run / CSV_NAME)["demos/transitions"][1][0])
+    assert buffer_rows() == demos + 120
+    train(tiny_config(run, total_env_steps=160, **settings))
+    assert buffer_rows() == demos + 160
 
 
 def test_train_on_pybullet_and_evaluate_across_simulators(robot_tasks: None, tmp_path: Path):
