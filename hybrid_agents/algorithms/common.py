@@ -37,6 +37,15 @@ class AlgorithmConfig:
     """Hybrid TD3, td3_greedy, ddpg, HyDARC and HyDATD3: step-to-step correlation rho in [0, 1)
     of that noise in each env (0: independent draws; TD3AQ and TSMPDQN explore their own way). With rho > 0 it is an AR(1) process of the same std, so over n steps
     of joint-velocity control it moves the arm ~sqrt((1 + rho) / (1 - rho)) times further."""
+    exploration_noise_end: float | None = None
+    """The Hybrid TD3 family: the std that exploration_noise falls to, linearly over
+    exploration_noise_decay_updates gradient updates (None: a constant std). Wide noise finds a
+    target that a narrow one stops short of; narrow noise lets the later, precise stages (a
+    release that must come to rest) be tried as the policy would act."""
+    exploration_noise_decay_updates: int = 0
+    """Gradient updates over which the exploration std goes from exploration_noise to
+    exploration_noise_end (the schedule is keyed on updates, as epsilon_decay_updates is, so a
+    resumed run continues it from its checkpointed update count)."""
     discrete_epsilon: float = 0.05
     """Epsilon floor of the exploration over modes: a_d ~ (1 - eps) pi_d + eps uniform."""
     mode_hold_steps: int = 1

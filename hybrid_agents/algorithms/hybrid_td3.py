@@ -116,7 +116,7 @@ class HybridTD3:
         per env, e_t = rho e_(t-1) + sqrt(1 - rho^2) N(0, sigma^2) (a discretised
         Ornstein-Uhlenbeck process with the same stationary std), so joint-velocity noise moves
         the arm away from where a frozen policy keeps it instead of averaging out."""
-        white = self._randn(shape) * self.config.exploration_noise
+        white = self._randn(shape) * self.exploration_std()
         rho = self.config.exploration_noise_correlation
         if rho <= 0.0:
             return white
@@ -125,6 +125,15 @@ class HybridTD3:
         else:
             self._noise = rho * self._noise + math.sqrt(1.0 - rho * rho) * white
         return self._noise
+
+    def exploration_std(self) -> float:
+        """The std of the continuous exploration noise at the current update count: the
+        constant exploration_noise, or its linear fall to exploration_noise_end."""
+        start, end = self.config.exploration_noise, self.config.exploration_noise_end
+        span = self.config.exploration_noise_decay_updates
+        if end is None or span <= 0:
+            return start
+        return start + (end - start) * min(1.0, self.num_updates / span)
 
     def _explore_modes(self, logits: torch.Tensor) -> torch.Tensor:
         """a_d ~ (1 - eps) pi_d + eps uniform; with mode_hold_steps N > 1 an exploratory draw
@@ -223,6 +232,8 @@ class HybridTD3:
             "losses/q_mean": q.mean(),
             "losses/target_mean": y.mean(),
         }
+        if self.config.exploration_noise_end is not None:
+            stats["exploration/noise_std"] = torch.tensor(self.exploration_std())
 
         if self.num_updates % self.config.policy_delay == 0:
             self.critic.requires_grad_(False)  # the actor step must not spend time on critic grads

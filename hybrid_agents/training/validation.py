@@ -123,6 +123,21 @@ def validate_train_config(config: TrainConfig) -> None:
         checks.append(
             ("algo.min-mode-probability", a.min_mode_probability, 0, 0.5, True, True, False)
         )
+    if a.exploration_noise_end is not None:
+        checks.append(
+            ("algo.exploration-noise-end", a.exploration_noise_end, 0, inf, False, True, False)
+        )
+        checks.append(
+            (
+                "algo.exploration-noise-decay-updates",
+                a.exploration_noise_decay_updates,
+                1,
+                inf,
+                False,
+                False,
+                True,
+            )
+        )
     if a.target_entropy_continuous is not None:
         checks.append(
             (

@@ -34,6 +34,14 @@ BAD = [
         ["--algo.exploration-noise-correlation", "1"],
         r"--algo.exploration-noise-correlation 1.0 is outside the allowed range \[0, 1\)",
     ),
+    (
+        ["--algo.exploration-noise-end", "0.1"],
+        r"--algo.exploration-noise-decay-updates 0 is outside the allowed range \[1, inf\]",
+    ),
+    (
+        ["--algo.exploration-noise-end", "-0.1", "--algo.exploration-noise-decay-updates", "9"],
+        r"--algo.exploration-noise-end -0.1 is outside",
+    ),
 ]
 
 

@@ -446,6 +446,37 @@ def test_correlated_exploration_noise_is_ar1_with_the_same_std_and_resumes(cls) 
     torch.testing.assert_close(twin.act(obs)[1], algo.act(obs)[1], rtol=0, atol=0)
 
 
+def test_exploration_std_falls_linearly_over_updates_and_resumes() -> None:
+    """exploration_noise_end: the std goes from exploration_noise to the end value over
+    exploration_noise_decay_updates updates, keyed on the checkpointed update count."""
+    n = 4096
+    obs = torch.zeros(n, OBS_DIM)
+    algo = make_algorithm(
+        HybridTD3, SPACES["K3_tuple"], exploration_noise=0.3, exploration_noise_end=0.1,
+        exploration_noise_decay_updates=100,
+    )  # fmt: skip
+    mean = algo.act(obs, deterministic=True)[1]
+
+    def measured_std() -> float:
+        return float((algo.act(obs)[1] - mean).std())
+
+    assert abs(measured_std() - 0.3) < 0.01
+    algo.num_updates = 50
+    assert algo.exploration_std() == pytest.approx(0.2)
+    assert abs(measured_std() - 0.2) < 0.01
+    algo.num_updates = 1000  # past the span: the end value from then on
+    assert abs(measured_std() - 0.1) < 0.01
+    twin = make_algorithm(
+        HybridTD3, SPACES["K3_tuple"], exploration_noise=0.3, exploration_noise_end=0.1,
+        exploration_noise_decay_updates=100,
+    )  # fmt: skip
+    twin.load_state_dict(algo.state_dict())
+    assert twin.exploration_std() == pytest.approx(0.1)
+    constant = make_algorithm(HybridTD3, SPACES["K3_tuple"], exploration_noise=0.3)
+    constant.num_updates = 10**6
+    assert constant.exploration_std() == 0.3
+
+
 def test_a_rising_flag_extends_the_exploratory_run_it_happened_in() -> None:
     """hold_extension_steps M: the envs whose flag rose during an exploratory run keep that
     mode for 1..M more steps; a flag that stays up does not extend again, and an episode's
