@@ -451,10 +451,10 @@ def test_exploration_std_falls_linearly_over_updates_and_resumes() -> None:
     exploration_noise_decay_updates updates, keyed on the checkpointed update count."""
     n = 4096
     obs = torch.zeros(n, OBS_DIM)
-    algo = make_algorithm(
-        HybridTD3, SPACES["K3_tuple"], exploration_noise=0.3, exploration_noise_end=0.1,
-        exploration_noise_decay_updates=100,
-    )  # fmt: skip
+    schedule = dict(
+        exploration_noise=0.3, exploration_noise_end=0.1, exploration_noise_decay_updates=100
+    )
+    algo = make_algorithm(HybridTD3, SPACES["K3_tuple"], **schedule)
     mean = algo.act(obs, deterministic=True)[1]
 
     def measured_std() -> float:
@@ -466,10 +466,7 @@ def test_exploration_std_falls_linearly_over_updates_and_resumes() -> None:
     assert abs(measured_std() - 0.2) < 0.01
     algo.num_updates = 1000  # past the span: the end value from then on
     assert abs(measured_std() - 0.1) < 0.01
-    twin = make_algorithm(
-        HybridTD3, SPACES["K3_tuple"], exploration_noise=0.3, exploration_noise_end=0.1,
-        exploration_noise_decay_updates=100,
-    )  # fmt: skip
+    twin = make_algorithm(HybridTD3, SPACES["K3_tuple"], **schedule)
     twin.load_state_dict(algo.state_dict())
     assert twin.exploration_std() == pytest.approx(0.1)
     constant = make_algorithm(HybridTD3, SPACES["K3_tuple"], exploration_noise=0.3)
