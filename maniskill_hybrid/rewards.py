@@ -10,6 +10,9 @@ Stage rewards (``r``):
   the ``arrive`` form (env kwarg ``velocity_form="arrive"``) speed past a limit that falls to
   zero at the goal costs twice what speed toward it pays;
   ``arrive_xy`` does the same in the table's plane, so lifting and lowering are not charged.
+  The ``settle_xy`` form pays the horizontal speed toward the goal while the target is held
+  further than ``slow_radius`` from it, and charges any horizontal speed closer in (and, for
+  Put, after the release in the region): the carry is paid as before, only the arrival costs.
 
 ``approach`` and ``transport`` are written as potential differences, ``r = phi(s') - phi(s)``
 (Ng et al., 1999), and ``phi(s') = 0`` when ``s'`` is a failure. The paper's episodes
@@ -45,11 +48,13 @@ REWARD_MODES = ("dense", "normalized_dense", "sparse", "none")
 REWARD_FORMS = ("progress", "level")
 """How ``approach`` and ``transport`` pay: ``progress`` = potential differences (paid once, given
 back on a failure); ``level`` = the potentials themselves, paid every step (see ``level_weights``)."""
-VELOCITY_FORMS = ("toward_goal", "arrive", "arrive_xy")
+VELOCITY_FORMS = ("toward_goal", "arrive", "arrive_xy", "settle_xy")
 """What the ``velocity`` term pays: ``toward_goal`` = the held target's speed toward the goal,
 everywhere; ``arrive`` = the same, less the speed past a limit that falls to zero at the goal
 (``arrival_velocity``); ``arrive_xy`` = ``arrive`` on the velocity's and the goal offset's
-horizontal parts (for goals on the table, whose 3-D direction points down into the lift)."""
+horizontal parts (for goals on the table, whose 3-D direction points down into the lift);
+``settle_xy`` = horizontal speed toward the goal far out, any horizontal speed charged near it
+(``settle_velocity``)."""
 
 
 @dataclass(frozen=True)
@@ -168,6 +173,24 @@ def arrival_velocity(
     along = (velocity * to_goal).sum(-1)
     excess = (torch.linalg.norm(velocity, dim=-1) - limit).clamp(min=0)
     return ((along - 2 * excess) / max_speed).clamp(-1, 1)
+
+
+def settle_velocity(
+    velocity: torch.Tensor,
+    to_goal: torch.Tensor,
+    distance: torch.Tensor,
+    max_speed: float = 0.5,
+    slow_radius: float = 0.1,
+    settle_speed: float = 0.25,
+) -> torch.Tensor:
+    """[N] in [-1, 1]: beyond ``slow_radius`` the speed along ``to_goal`` over ``max_speed``;
+    within it minus the speed over ``settle_speed`` (any direction). Put's policies let go of
+    targets still sliding sideways at 0.27-0.36 m/s, which slid out of the region; ``arrival_velocity``
+    charges that speed too, but it also charges a noisy carry far from the goal, and the runs it
+    trained were slow to carry at all. This one leaves the carry as ``toward_goal`` pays it."""
+    along = ((velocity * to_goal).sum(-1) / max_speed).clamp(-1, 1)
+    settle = -(torch.linalg.norm(velocity, dim=-1) / settle_speed).clamp(max=1)
+    return torch.where(distance < slow_radius, settle, along)
 
 
 def inclination(axis: torch.Tensor) -> torch.Tensor:

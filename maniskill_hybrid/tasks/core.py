@@ -536,17 +536,23 @@ class TaskCore:
 
     def _velocity_reward(self, state: StepState, object_to_goal: torch.Tensor) -> torch.Tensor:
         """The target's speed toward the goal, over 0.5 m/s, clipped to [-1, 1], while it is
-        held; in the ``arrive`` forms capped near the goal, and counted wherever the holding
-        credit is (Put: after a release in the region too, so a throw's slide costs)."""
+        held; in the ``arrive`` forms capped near the goal, in ``settle_xy`` charged near it,
+        and in both counted wherever the holding credit is (Put: after a release in the region
+        too, so a throw's slide costs)."""
         if self.velocity_form == "toward_goal":
             goal_dir = object_to_goal / state.object_to_goal_dist.clamp(min=1e-6)[:, None]
             return state.is_grasped.float() * rewards.toward_goal_velocity(state.obj_vel, goal_dir)
-        planar = self.velocity_form == "arrive_xy"
+        planar = self.velocity_form in ("arrive_xy", "settle_xy")
         offset = object_to_goal[:, :2] if planar else object_to_goal
         velocity = state.obj_vel[:, :2] if planar else state.obj_vel
         distance = torch.linalg.norm(offset, dim=-1)
         goal_dir = offset / distance.clamp(min=1e-6)[:, None]
-        value = rewards.arrival_velocity(velocity, goal_dir, distance)
+        shape = (
+            rewards.settle_velocity
+            if self.velocity_form == "settle_xy"
+            else rewards.arrival_velocity
+        )
+        value = shape(velocity, goal_dir, distance)
         return self._holding_credit(state).float() * value
 
     def _stages(self, state: StepState) -> dict[str, torch.Tensor]:

@@ -243,6 +243,29 @@ def test_arrival_velocity_caps_speed_near_the_goal():
     assert float(rewards.toward_goal_velocity(fast_down, toward)) == 1.0  # paid at any distance
 
 
+def test_settle_velocity_pays_the_carry_and_charges_the_arrival():
+    """Against numpy: beyond 0.1 m the speed along the goal direction over 0.5 m/s pays (as
+    toward_goal); within it any speed costs, in full from 0.25 m/s on."""
+    rng = np.random.default_rng(1)
+    velocity = rng.normal(0, 0.3, (64, 2))
+    to_goal = rng.normal(size=(64, 2))
+    to_goal /= np.linalg.norm(to_goal, axis=1, keepdims=True)
+    distance = rng.uniform(0, 0.3, 64)
+    along = np.clip((velocity * to_goal).sum(1) / 0.5, -1, 1)
+    settle = -np.minimum(np.linalg.norm(velocity, axis=1) / 0.25, 1)
+    expected = np.where(distance < 0.1, settle, along)
+    got = rewards.settle_velocity(
+        *(torch.tensor(x, dtype=torch.float32) for x in (velocity, to_goal, distance))
+    )
+    np.testing.assert_allclose(got.numpy(), expected, atol=1e-5)
+    toward = torch.tensor([[1.0, 0.0]])
+    fast_in = torch.tensor([[0.5, 0.0]])
+    assert float(rewards.settle_velocity(fast_in, toward, torch.tensor([0.3]))) == 1.0
+    assert float(rewards.settle_velocity(fast_in, toward, torch.tensor([0.05]))) == -1.0
+    still = torch.zeros(1, 2)
+    assert float(rewards.settle_velocity(still, toward, torch.tensor([0.0]))) == 0.0
+
+
 def test_put_arrive_form_counts_the_released_target(env_cache):
     """velocity_form='arrive' on Put: the expert's held steps pay at most what toward_goal pays,
     and the term goes on counting after the release in the region, where toward_goal is 0;
@@ -267,7 +290,12 @@ def test_put_arrive_form_counts_the_released_target(env_cache):
         assert bool(info["success"][0])
         values[form] = steps
     toward, arrive, planar = values["toward_goal"], values["arrive"], values["arrive_xy"]
-    assert len(toward) == len(arrive) == len(planar)  # the term changes the reward only
+    settle = values["settle_xy"]
+    assert len(toward) == len(arrive) == len(planar) == len(settle)  # the reward changes only
+    # settle_xy pays the expert's carry and charges its slow arrival and the released target.
+    assert max(v[0] for v in settle if v[1]) > 0.3
+    assert min(v[0] for v in settle if v[1]) < -0.3
+    assert all(v[0] <= 0.0 for v in settle if v[2]) and any(v[0] < 0.0 for v in settle if v[2])
     assert all(a[0] <= t[0] + 1e-6 for t, a in zip(toward, arrive) if t[1])
     released = [(t[0], a[0]) for t, a in zip(toward, arrive) if t[2]]
     assert released and all(t == 0.0 for t, _ in released)
@@ -281,6 +309,7 @@ def test_put_arrive_form_counts_the_released_target(env_cache):
     assert vertical and any(p > a + 0.05 for a, p in vertical)
     with pytest.raises(
         ValueError,
-        match=r"Unknown velocity_form 'fast'; allowed: \('toward_goal', 'arrive', 'arrive_xy'\)",
+        match=r"Unknown velocity_form 'fast'; allowed: \('toward_goal', 'arrive', 'arrive_xy', "
+        r"'settle_xy'\)",
     ):
         env_cache("HybridPut-v1", velocity_form="fast")
