@@ -188,9 +188,10 @@ def settle_velocity(
     targets still sliding sideways at 0.27-0.36 m/s, which slid out of the region; ``arrival_velocity``
     charges that speed too, but it also charges a noisy carry far from the goal, and the runs it
     trained were slow to carry at all. This one leaves the carry as ``toward_goal`` pays it."""
-    along = ((velocity * to_goal).sum(-1) / max_speed).clamp(-1, 1)
     settle = -(torch.linalg.norm(velocity, dim=-1) / settle_speed).clamp(max=1)
-    return torch.where(distance < slow_radius, settle, along)
+    return torch.where(
+        distance < slow_radius, settle, toward_goal_velocity(velocity, to_goal, max_speed)
+    )
 
 
 def inclination(axis: torch.Tensor) -> torch.Tensor:
