@@ -38,17 +38,24 @@ class PutTask(TaskCore):
         # The release the task asks for keeps the credit; a drop anywhere else loses it.
         return state.is_grasped | self._released_in_region(state)
 
+    def _still(self, state: StepState) -> torch.Tensor:
+        return torch.linalg.norm(state.obj_vel, dim=-1) < self.rest_speed
+
     def _stages(self, state: StepState) -> dict[str, torch.Tensor]:
-        # Near the goal: held above the region; then released inside it (resting or not).
+        # Near the goal: held above the region; then released inside it; then still inside it
+        # at any height. An episode that came to rest in the region and still failed has its
+        # target lying at the wrong height: tipped over (or propped on another object).
         stages = super()._stages(state)
         stages["near_goal"] = state.is_grasped & self._in_region(state)
         stages["released_in_region"] = self._released_in_region(state)
+        stages["still_in_region"] = stages["released_in_region"] & self._still(state)
         return stages
 
     def _success(self, state: StepState) -> torch.Tensor:
+        # Within the tolerance both ways: a target that tipped over lies lower than it rests
+        # upright, and does not count as put.
         resting = (state.obj[:, 2] - self.goal_pos[:, 2]).abs() < self.rest_height_tolerance
-        still = torch.linalg.norm(state.obj_vel, dim=-1) < self.rest_speed
-        return self._released_in_region(state) & resting & still
+        return self._released_in_region(state) & resting & self._still(state)
 
 
 @register_env("HybridPut-v1", max_episode_steps=100)
@@ -65,8 +72,9 @@ class HybridPutEnv(PutTask, HybridTaskEnv):
 
     **Success Conditions:**
     - the target has been released (it was held, suction is now off), its centre lies within
-      ``region_radius`` (0.05 m) of the region's centre in xy, it rests on the table
-      (centre at most 0.015 m above its resting height) and it is still (speed < 0.05 m/s)
+      ``region_radius`` (0.05 m) of the region's centre in xy, it rests on the table the way up
+      it started (centre within 0.015 m of its resting height: one that tipped over lies lower)
+      and it is still (speed < 0.05 m/s)
 
     **Fail Conditions:**
     - as in HybridReach-v1

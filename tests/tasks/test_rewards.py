@@ -85,6 +85,7 @@ def test_put_keeps_the_credit_for_its_release_in_the_region(env_cache):
         if bool(terminated[0] or truncated[0]):
             break
     assert released_at is not None and bool(info["success"][0])
+    assert bool(info["stage_still_in_region"][0])  # the funnel's last stage, reached at success
     assert float(env.unwrapped._prev_potential[0, 1]) > 0.5
 
 
