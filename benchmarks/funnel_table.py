@@ -28,7 +28,15 @@ from hybrid_agents.training.logger import CSV_NAME, read_metrics
 from maniskill_hybrid.rewards import PENALTY_TERMS, STAGE_TERMS
 
 SOURCES = ("train", "eval")
-STAGES = ("approached", "attached", "carried", "near_goal", "released_in_region", "success")
+STAGES = (
+    "approached",
+    "attached",
+    "carried",
+    "near_goal",
+    "released_in_region",
+    "still_in_region",
+    "success",
+)
 TERMS = STAGE_TERMS + PENALTY_TERMS
 
 
