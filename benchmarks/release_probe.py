@@ -3,9 +3,11 @@
     python benchmarks/release_probe.py --checkpoint runs/put_s150/seed1 --episodes 100
 
 Runs the deterministic policy of a checkpoint on reset seeds ``--first-seed`` onwards and sorts
-each episode into one class: success, never attached, attached and held to the end, or let
-go without success (dropped on the way, or let go in the region and not resting there). For the
-episodes that let go it records, on the first step without the suction, the target's speed
+each episode into one class: success, never attached, attached and held to the end, or let go
+without success, split by the env's Put stages into let go elsewhere (dropped on the way, or
+every let-go of an env without a goal region), let go in the region and left it (slid or
+rolled out, or still moving at the time limit), and let go in the region and still in it but
+not resting upright (tipped over). For the episodes that let go it records, on the first step without the suction, the target's speed
 (and its horizontal and vertical parts), its height above the goal (its resting height) and
 its horizontal distance from the goal. An evaluation's stage funnel says how many episodes
 reached a stage; this says which of them fail after letting go, on which shapes, and whether
@@ -25,7 +27,8 @@ import tyro
 
 from hybrid_agents.analysis.probe import open_probe
 
-CLASSES = ("success", "never attached", "held to the end", "let go, no success")
+LET_GO_MISSES = ("let go elsewhere", "left the region", "tipped in it")
+CLASSES = ("success", "never attached", "held to the end", *LET_GO_MISSES)
 LET_GO = {
     "speed": "speed m/s",
     "horizontal": "horizontal m/s",
@@ -90,16 +93,34 @@ def run_episode(env, agent, seed: int) -> dict:
             obs = step.obs
             if step.episodes:
                 episode = step.episodes[0]
+                still = infos.get("stage_still_in_region")  # Put's; Pick and Move have none
+                at_rest = still is not None and bool(np.asarray(still).reshape(-1)[0])
                 break
-    if episode.success:
-        kind = "success"
-    elif not ever_attached:
-        kind = "never attached"
-    elif release is None:
-        kind = "held to the end"
-    else:
-        kind = "let go, no success"
+    let_go = release is not None
+    kind = classify(episode.success, ever_attached, let_go, episode.stages, at_rest)
     return {"class": kind, "category": episode.category, "release": release}
+
+
+def classify(
+    success: bool, ever_attached: bool, let_go: bool, stages: dict[str, bool], at_rest: bool
+) -> str:
+    """An episode's class (one of CLASSES).
+
+    ``stages``: the stages the episode ever reached; ``at_rest``: whether on its last step the
+    released target lay still in the region (Put's ``still_in_region`` then, not ever: a
+    target let go from a still hover is still on that step and may fall and roll out).
+    """
+    if success:
+        return "success"
+    if not ever_attached:
+        return "never attached"
+    if not let_go:
+        return "held to the end"
+    if at_rest:  # came to rest in the region, yet not at its resting height
+        return "tipped in it"
+    if stages.get("released_in_region"):
+        return "left the region"
+    return "let go elsewhere"
 
 
 def main(args: Args) -> None:
@@ -121,7 +142,7 @@ def main(args: Args) -> None:
         print(line)
     print("at the let-go (medians):")
     print(f"{'':>20}  " + "  ".join(f"{title:>14}" for title in LET_GO.values()))
-    for kind in ("success", "let go, no success"):
+    for kind in ("success", *LET_GO_MISSES):
         states = [r["release"] for r in results if r["class"] == kind and r["release"]]
         if states:
             medians = (statistics.median(s[key] for s in states) for key in LET_GO)

@@ -1,6 +1,6 @@
 """benchmarks/release_probe.py: every episode of a (tiny) Put run lands in exactly one class,
-the let-go state splits the target's motion and place as stated, and an env without an attach
-stage is refused by name."""
+a let-go without success is told apart by where the target ended, the let-go state splits the
+target's motion and place as stated, and an env without an attach stage is refused by name."""
 
 import re
 
@@ -25,6 +25,19 @@ def test_each_put_episode_is_counted_in_one_class(tmp_path, capsys) -> None:
         counts[kind] = int(re.match(r"\s*(\d+)", rest).group(1))
     assert set(counts) == set(probe.CLASSES) and sum(counts.values()) == 3
     assert lines[1 + len(probe.CLASSES)] == "at the let-go (medians):"
+
+
+def test_a_let_go_without_success_is_classed_by_where_the_target_ended() -> None:
+    classify = load_benchmark("release_probe").classify
+    in_region = {"attached": True, "released_in_region": True, "still_in_region": True}
+    assert classify(True, True, True, in_region, at_rest=True) == "success"
+    assert classify(False, False, False, {}, at_rest=False) == "never attached"
+    assert classify(False, True, False, {"attached": True}, at_rest=False) == "held to the end"
+    # Still in the region at the end and no success: it lies at the wrong height.
+    assert classify(False, True, True, in_region, at_rest=True) == "tipped in it"
+    # Still there once (let go from a still hover) but not at the end: it fell and rolled out.
+    assert classify(False, True, True, in_region, at_rest=False) == "left the region"
+    assert classify(False, True, True, {"attached": True}, at_rest=False) == "let go elsewhere"
 
 
 def test_let_go_state_splits_motion_and_place() -> None:
