@@ -7,9 +7,9 @@ each episode into one class: success, never attached, attached and held to the e
 without success, split by the env's Put stages into let go elsewhere (dropped on the way, or
 every let-go of an env without a goal region), let go in the region and left it (slid or
 rolled out, or still moving at the time limit), and let go in the region and still in it but
-not resting upright (tipped over). For the episodes that let go it records, on the first step without the suction, the target's speed
-(and its horizontal and vertical parts), its height above the goal (its resting height) and
-its horizontal distance from the goal. An evaluation's stage funnel says how many episodes
+not resting upright (tipped over). For the episodes that let go it records, on the first step
+without the suction, the target's speed (and its horizontal and vertical parts), its height
+above the goal (its resting height) and its horizontal distance from the goal. An evaluation's stage funnel says how many episodes
 reached a stage; this says which of them fail after letting go, on which shapes, and whether
 the target was thrown (fast sideways), dropped (from high up) or set down (docs/benchmarks.md,
 "Put with a larger success bonus").
