@@ -11,6 +11,14 @@ from hybrid_agents.envs.spaces import HybridActionSpec
 from hybrid_agents.training.buffer import ReplayBufferSamples
 
 
+def linear_schedule(start: float, end: float | None, span: int, num_updates: int) -> float:
+    """start -> end linearly over the first `span` updates, then end; start throughout when
+    end is None or span <= 0 (a constant hyperparameter)."""
+    if end is None or span <= 0:
+        return start
+    return start + (end - start) * min(1.0, num_updates / span)
+
+
 @dataclass
 class AlgorithmConfig:
     """Hyperparameters of the TD3 family (defaults: TD3's paper values)."""
@@ -48,6 +56,15 @@ class AlgorithmConfig:
     resumed run continues it from its checkpointed update count)."""
     discrete_epsilon: float = 0.05
     """Epsilon floor of the exploration over modes: a_d ~ (1 - eps) pi_d + eps uniform."""
+    discrete_epsilon_end: float | None = None
+    """The Hybrid TD3 family: the epsilon that discrete_epsilon falls to, linearly over
+    discrete_epsilon_decay_updates gradient updates (None: a constant epsilon). With suction,
+    an exploratory "off" during a carry drops the target: at 0.1 (runs of 1..10 steps) about
+    seven carries of ten of 30 steps are dropped that way, so the policy's own releases at the
+    goal are rare in the buffer; a falling epsilon lets more carries end as the policy would."""
+    discrete_epsilon_decay_updates: int = 0
+    """Gradient updates over which epsilon goes from discrete_epsilon to discrete_epsilon_end
+    (keyed on the checkpointed update count, as exploration_noise_decay_updates is)."""
     mode_hold_steps: int = 1
     """Temporally extended mode exploration (Dabney et al. 2021's ez-greedy): an exploratory
     mode, drawn with probability discrete_epsilon, is held for a uniform 1..N steps in that env

@@ -27,7 +27,7 @@ from typing import Any, ClassVar
 import torch
 from torch.nn import functional as F
 
-from hybrid_agents.algorithms.common import AlgorithmConfig
+from hybrid_agents.algorithms.common import AlgorithmConfig, linear_schedule
 from hybrid_agents.algorithms.networks import CriticEnsemble, HybridActor, logit_bound
 from hybrid_agents.envs.spaces import HybridActionSpec
 from hybrid_agents.training.buffer import ReplayBufferSamples
@@ -129,16 +129,25 @@ class HybridTD3:
     def exploration_std(self) -> float:
         """The std of the continuous exploration noise at the current update count: the
         constant exploration_noise, or its linear fall to exploration_noise_end."""
-        start, end = self.config.exploration_noise, self.config.exploration_noise_end
-        span = self.config.exploration_noise_decay_updates
-        if end is None or span <= 0:
-            return start
-        return start + (end - start) * min(1.0, self.num_updates / span)
+        c = self.config
+        return linear_schedule(
+            c.exploration_noise, c.exploration_noise_end, c.exploration_noise_decay_updates,
+            self.num_updates,
+        )  # fmt: skip
+
+    def mode_epsilon(self) -> float:
+        """The epsilon of the exploration over modes at the current update count: the
+        constant discrete_epsilon, or its linear fall to discrete_epsilon_end."""
+        c = self.config
+        return linear_schedule(
+            c.discrete_epsilon, c.discrete_epsilon_end, c.discrete_epsilon_decay_updates,
+            self.num_updates,
+        )  # fmt: skip
 
     def _explore_modes(self, logits: torch.Tensor) -> torch.Tensor:
         """a_d ~ (1 - eps) pi_d + eps uniform; with mode_hold_steps N > 1 an exploratory draw
         starts a run of 1..N steps of that mode in its env (ez-greedy), held across calls."""
-        n, k, eps = logits.shape[0], self.spec.num_modes, self.config.discrete_epsilon
+        n, k, eps = logits.shape[0], self.spec.num_modes, self.mode_epsilon()
         hold = self.config.mode_hold_steps
         if hold <= 1:
             probs = (1.0 - eps) * F.softmax(logits, -1) + eps / k
@@ -234,6 +243,8 @@ class HybridTD3:
         }
         if self.config.exploration_noise_end is not None:
             stats["exploration/noise_std"] = torch.tensor(self.exploration_std())
+        if self.config.discrete_epsilon_end is not None:
+            stats["exploration/mode_epsilon"] = torch.tensor(self.mode_epsilon())
 
         if self.num_updates % self.config.policy_delay == 0:
             self.critic.requires_grad_(False)  # the actor step must not spend time on critic grads

@@ -23,14 +23,15 @@ from typing import Any, ClassVar
 import torch
 from torch import nn
 
-from hybrid_agents.algorithms.common import AlgorithmConfig
+from hybrid_agents.algorithms.common import AlgorithmConfig, linear_schedule
 from hybrid_agents.algorithms.networks import mlp
 
 
 def linear_epsilon(config: AlgorithmConfig, num_updates: int) -> float:
     """epsilon_start -> epsilon_end linearly over epsilon_decay_updates updates, then constant."""
-    fraction = min(num_updates / config.epsilon_decay_updates, 1.0)
-    return config.epsilon_start + fraction * (config.epsilon_end - config.epsilon_start)
+    return linear_schedule(
+        config.epsilon_start, config.epsilon_end, config.epsilon_decay_updates, num_updates
+    )
 
 
 def epsilon_greedy(

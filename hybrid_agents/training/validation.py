@@ -138,6 +138,21 @@ def validate_train_config(config: TrainConfig) -> None:
                 True,
             )
         )
+    if a.discrete_epsilon_end is not None:
+        checks.append(
+            ("algo.discrete-epsilon-end", a.discrete_epsilon_end, 0, 1, False, False, False)
+        )
+        checks.append(
+            (
+                "algo.discrete-epsilon-decay-updates",
+                a.discrete_epsilon_decay_updates,
+                1,
+                inf,
+                False,
+                False,
+                True,
+            )
+        )
     if a.target_entropy_continuous is not None:
         checks.append(
             (

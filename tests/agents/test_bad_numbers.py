@@ -42,6 +42,14 @@ BAD = [
         ["--algo.exploration-noise-end", "-0.1", "--algo.exploration-noise-decay-updates", "9"],
         r"--algo.exploration-noise-end -0.1 is outside",
     ),
+    (
+        ["--algo.discrete-epsilon-end", "0.02"],
+        r"--algo.discrete-epsilon-decay-updates 0 is outside the allowed range \[1, inf\]",
+    ),
+    (
+        ["--algo.discrete-epsilon-end", "1.5", "--algo.discrete-epsilon-decay-updates", "9"],
+        r"--algo.discrete-epsilon-end 1.5 is outside the allowed range \[0, 1\]",
+    ),
 ]
 
 

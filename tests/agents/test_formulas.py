@@ -474,6 +474,37 @@ def test_exploration_std_falls_linearly_over_updates_and_resumes() -> None:
     assert constant.exploration_std() == 0.3
 
 
+def test_mode_epsilon_falls_linearly_over_updates_and_resumes() -> None:
+    """discrete_epsilon_end: the rate at which exploratory mode runs start goes from
+    discrete_epsilon to the end value over discrete_epsilon_decay_updates updates, keyed on
+    the checkpointed update count; without an end value it stays put."""
+    n = 20_000
+    schedule = dict(
+        discrete_epsilon=0.4, discrete_epsilon_end=0.1, discrete_epsilon_decay_updates=100,
+        mode_hold_steps=5,
+    )  # fmt: skip
+    algo = make_algorithm(HybridTD3, SPACES["K3_tuple"], **schedule)
+    logits = torch.zeros(n, 3)
+
+    def measured_start_rate() -> float:
+        algo._held_steps = None  # every env free to start a run, as at the first step
+        algo._explore_modes(logits)
+        return float(algo._exploring.float().mean())
+
+    assert abs(measured_start_rate() - 0.4) < 0.02
+    algo.num_updates = 50
+    assert algo.mode_epsilon() == pytest.approx(0.25)
+    assert abs(measured_start_rate() - 0.25) < 0.02
+    algo.num_updates = 1000  # past the span: the end value from then on
+    assert abs(measured_start_rate() - 0.1) < 0.02
+    twin = make_algorithm(HybridTD3, SPACES["K3_tuple"], **schedule)
+    twin.load_state_dict(algo.state_dict())
+    assert twin.mode_epsilon() == pytest.approx(0.1)
+    constant = make_algorithm(HybridTD3, SPACES["K3_tuple"], discrete_epsilon=0.4)
+    constant.num_updates = 10**6
+    assert constant.mode_epsilon() == 0.4
+
+
 def test_a_rising_flag_extends_the_exploratory_run_it_happened_in() -> None:
     """hold_extension_steps M: the envs whose flag rose during an exploratory run keep that
     mode for 1..M more steps; a flag that stays up does not extend again, and an episode's

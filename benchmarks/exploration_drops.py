@@ -1,0 +1,63 @@
+"""How often the exploration over modes alone drops a carried target.
+
+    python benchmarks/exploration_drops.py --epsilons 0.1 0.05 0.02 --carry-steps 20 30 40
+
+With suction, an exploratory "off" during a carry lets go of the target. This runs the Hybrid
+TD3 family's mode exploration (epsilon-greedy runs of 1..``--hold`` steps, as in training)
+with the policy's own mode held on, and prints, per epsilon, the share of envs that took at
+least one "off" within a carry of each length: the share of carries the exploration drops
+before the policy could release at the goal (docs/training.md, "discrete-epsilon-end").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import torch
+import tyro
+from gymnasium import spaces
+
+from hybrid_agents.algorithms.common import AlgorithmConfig
+from hybrid_agents.algorithms.hybrid_td3 import HybridTD3
+from hybrid_agents.envs.spaces import HybridActionSpec
+
+
+@dataclass
+class Args:
+    epsilons: list[float] = field(default_factory=lambda: [0.1, 0.05, 0.02])
+    """Values of --algo.discrete-epsilon (the preset for Pick, Move and Put: 0.1)."""
+    carry_steps: list[int] = field(default_factory=lambda: [20, 30, 40])
+    """Carry lengths, in env steps."""
+    hold: int = 10
+    """--algo.mode-hold-steps (the preset: 10)."""
+    envs: int = 20_000
+    seed: int = 0
+
+
+def drop_share(epsilon: float, steps: int, hold: int, envs: int, seed: int) -> float:
+    """The share of `envs` carries of `steps` steps in which exploration chose mode 0 (off)."""
+    spec = HybridActionSpec.from_space(spaces.Tuple((spaces.Discrete(2), spaces.Box(-1, 1, (1,)))))
+    config = AlgorithmConfig(discrete_epsilon=epsilon, mode_hold_steps=hold)
+    algo = HybridTD3(1, spec, config, "cpu", seed=seed)
+    on = torch.tensor([[-1e3, 1e3]]).repeat(envs, 1)  # the policy's mode: suction on
+    dropped = torch.zeros(envs, dtype=torch.bool)
+    for _ in range(steps):
+        dropped |= algo._explore_modes(on) == 0
+    return float(dropped.float().mean())
+
+
+def main(args: Args) -> None:
+    if args.hold < 1 or args.envs < 1 or min(args.carry_steps, default=0) < 1:
+        raise SystemExit("error: --hold, --envs and every --carry-steps must be >= 1")
+    bad = [e for e in args.epsilons if not 0.0 <= e <= 1.0]
+    if bad:
+        raise SystemExit(f"error: every --epsilons value must be in [0, 1], got {bad}")
+    print(f"carries dropped by mode exploration (runs of 1..{args.hold} steps, {args.envs} envs)")
+    print("epsilon  " + "  ".join(f"{s:>4d} steps" for s in args.carry_steps))
+    for eps in args.epsilons:
+        shares = (drop_share(eps, s, args.hold, args.envs, args.seed) for s in args.carry_steps)
+        print(f"{eps:7.3f}  " + "  ".join(f"{x:10.2f}" for x in shares))
+
+
+if __name__ == "__main__":
+    main(tyro.cli(Args))

@@ -1,0 +1,25 @@
+"""benchmarks/exploration_drops.py: with runs of one step the share of dropped carries is the
+closed form 1 - (1 - eps / 2)^steps, no epsilon drops nothing, longer runs drop fewer (a held
+"on" run blocks new draws), and an epsilon outside [0, 1] is refused by value."""
+
+import pytest
+
+from .helpers import load_benchmark
+
+
+def test_drop_share_matches_the_closed_form_and_orders() -> None:
+    drops = load_benchmark("exploration_drops")
+    for eps, steps in ((0.1, 30), (0.4, 5)):
+        expected = 1.0 - (1.0 - eps / 2) ** steps
+        assert drops.drop_share(eps, steps, hold=1, envs=20_000, seed=0) == pytest.approx(
+            expected, abs=0.015
+        )
+    assert drops.drop_share(0.0, 30, hold=10, envs=1000, seed=0) == 0.0
+    held = drops.drop_share(0.1, 30, hold=10, envs=20_000, seed=0)
+    assert held < drops.drop_share(0.1, 30, hold=1, envs=20_000, seed=0) - 0.05
+
+
+def test_an_epsilon_outside_the_unit_range_is_refused() -> None:
+    drops = load_benchmark("exploration_drops")
+    with pytest.raises(SystemExit, match=r"\[2.0\]"):
+        drops.main(drops.Args(epsilons=[0.1, 2.0]))
