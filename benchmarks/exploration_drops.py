@@ -4,7 +4,8 @@
 
 With suction, an exploratory "off" during a carry lets go of the target. This runs the Hybrid
 TD3 family's mode exploration (epsilon-greedy runs of 1..``--hold`` steps, as in training)
-with the policy's own mode held on, and prints, per epsilon, the share of envs that took at
+with the policy's own mode on at the bound of its head (each other mode keeps
+``--min-mode-probability``, which the trainer samples from too), and prints, per epsilon, the share of envs that took at
 least one "off" within a carry of each length: the share of carries the exploration drops
 before the policy could release at the goal (docs/training.md, "discrete-epsilon-end").
 """
@@ -30,16 +31,22 @@ class Args:
     """Carry lengths, in env steps."""
     hold: int = 10
     """--algo.mode-hold-steps (the preset: 10)."""
+    min_mode_probability: float = 0.01
+    """--algo.min-mode-probability, the "off" probability of a saturated head (0: none)."""
     envs: int = 20_000
     seed: int = 0
 
 
-def drop_share(epsilon: float, steps: int, hold: int, envs: int, seed: int) -> float:
-    """The share of `envs` carries of `steps` steps in which exploration chose mode 0 (off)."""
+def drop_share(
+    epsilon: float, steps: int, hold: int, envs: int, seed: int, min_probability: float = 0.0
+) -> float:
+    """The share of `envs` carries of `steps` steps in which exploration chose mode 0 (off),
+    the policy's head giving "off" the probability `min_probability`."""
     spec = HybridActionSpec.from_space(spaces.Tuple((spaces.Discrete(2), spaces.Box(-1, 1, (1,)))))
     config = AlgorithmConfig(discrete_epsilon=epsilon, mode_hold_steps=hold)
     algo = HybridTD3(1, spec, config, "cpu", seed=seed)
-    on = torch.tensor([[-1e3, 1e3]]).repeat(envs, 1)  # the policy's mode: suction on
+    off = max(min_probability, 1e-300)  # the policy's mode: suction on
+    on = torch.log(torch.tensor([[off, 1.0 - off]], dtype=torch.float64)).float().repeat(envs, 1)
     dropped = torch.zeros(envs, dtype=torch.bool)
     for _ in range(steps):
         dropped |= algo._explore_modes(on) == 0
@@ -52,10 +59,20 @@ def main(args: Args) -> None:
     bad = [e for e in args.epsilons if not 0.0 <= e <= 1.0]
     if bad:
         raise SystemExit(f"error: every --epsilons value must be in [0, 1], got {bad}")
-    print(f"carries dropped by mode exploration (runs of 1..{args.hold} steps, {args.envs} envs)")
+    if not 0.0 <= args.min_mode_probability < 0.5:
+        raise SystemExit(
+            f"error: --min-mode-probability must be in [0, 0.5), got {args.min_mode_probability}"
+        )
+    print(
+        f"carries with an exploratory off (runs of 1..{args.hold} steps, the head's off "
+        f"probability {args.min_mode_probability}, {args.envs} envs)"
+    )
     print("epsilon  " + "  ".join(f"{s:>4d} steps" for s in args.carry_steps))
     for eps in args.epsilons:
-        shares = (drop_share(eps, s, args.hold, args.envs, args.seed) for s in args.carry_steps)
+        shares = (
+            drop_share(eps, s, args.hold, args.envs, args.seed, args.min_mode_probability)
+            for s in args.carry_steps
+        )
         print(f"{eps:7.3f}  " + "  ".join(f"{x:10.2f}" for x in shares))
 
 

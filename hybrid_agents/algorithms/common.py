@@ -60,9 +60,10 @@ class AlgorithmConfig:
     """The Hybrid TD3 family: the epsilon that discrete_epsilon falls to, linearly over
     discrete_epsilon_decay_updates gradient updates (None: a constant epsilon). With suction,
     an exploratory "off" during a carry lets go of the target: at 0.1 (runs of 1..10 steps)
-    seven carries of ten of 30 steps take one (benchmarks/exploration_drops.py), so many
-    releases in the buffer are timed by the exploration, not the policy; a falling epsilon
-    lets more carries end as the policy would end them."""
+    about three carries of four of 30 steps take one, 43% at 0.02 (the head's own 1% floor
+    takes the rest; benchmarks/exploration_drops.py), so many releases in the buffer are timed
+    by the exploration, not the policy; a falling epsilon lets more carries end as the policy
+    would end them."""
     discrete_epsilon_decay_updates: int = 0
     """Gradient updates over which epsilon goes from discrete_epsilon to discrete_epsilon_end
     (keyed on the checkpointed update count, as exploration_noise_decay_updates is)."""

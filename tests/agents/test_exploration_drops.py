@@ -17,6 +17,9 @@ def test_drop_share_matches_the_closed_form_and_orders() -> None:
     assert drops.drop_share(0.0, 30, hold=10, envs=1000, seed=0) == 0.0
     held = drops.drop_share(0.1, 30, hold=10, envs=20_000, seed=0)
     assert held < drops.drop_share(0.1, 30, hold=1, envs=20_000, seed=0) - 0.05
+    # A head that keeps "off" at 1% draws it on its own: 1 - 0.99^30 with no epsilon.
+    alone = drops.drop_share(0.0, 30, hold=10, envs=20_000, seed=0, min_probability=0.01)
+    assert alone == pytest.approx(1.0 - 0.99**30, abs=0.015)
 
 
 def test_an_epsilon_outside_the_unit_range_is_refused() -> None:
