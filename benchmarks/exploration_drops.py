@@ -8,6 +8,13 @@ with the policy's own mode on at the bound of its head (each other mode keeps
 ``--min-mode-probability``, which the trainer samples from too), and prints, per epsilon, the share of envs that took at
 least one "off" within a carry of each length: the share of carries the exploration drops
 before the policy could release at the goal (docs/training.md, "discrete-epsilon-end").
+
+    python benchmarks/exploration_drops.py --sim-episodes 20
+
+also runs the scripted expert on HybridPut-v1 (UF850, train split, reset seeds 0..N-1) with
+the suction off for ``--off-steps`` steps from the fourth step of its carry, then on again
+for three, and counts how often the target is still held: whether one exploratory "off" is a
+drop or a blip the suction recovers from.
 """
 
 from __future__ import annotations
@@ -35,6 +42,10 @@ class Args:
     """--algo.min-mode-probability, the "off" probability of a saturated head (0: none)."""
     envs: int = 20_000
     seed: int = 0
+    sim_episodes: int = 0
+    """Expert episodes with an "off" injected mid-carry (0: skip the simulation)."""
+    off_steps: int = 1
+    """Steps of the injected "off"."""
 
 
 def drop_share(
@@ -53,9 +64,47 @@ def drop_share(
     return float(dropped.float().mean())
 
 
+def held_after_off(episodes: int, off_steps: int) -> tuple[int, int]:
+    """(still held, lost) over the expert's Put episodes that carried for four steps, with
+    the suction off for `off_steps` steps from there, then on for three."""
+    import gymnasium as gym
+
+    import maniskill_hybrid  # noqa: F401  (registers the tasks)
+    from maniskill_hybrid.expert import ScriptedExpert
+
+    env = gym.make("HybridPut-v1", robot_uids="uf850", object_split="train")
+    expert = ScriptedExpert(env)
+    held = lost = 0
+    for seed in range(episodes):
+        env.reset(seed=seed)
+        expert.reset()
+        carried, start = 0, None
+        for t in range(env.unwrapped.time_limit):
+            action = expert.act()
+            carried += expert.phase == "carry"
+            if start is None and carried >= 4:
+                start = t
+            if start is not None:
+                action["suction"] = int(t >= start + off_steps)
+            _, _, terminated, truncated, info = env.step(action)
+            if start is not None and t == start + off_steps + 2:
+                still = bool(torch.as_tensor(info["is_grasped"]).any())
+                held, lost = held + still, lost + (not still)
+                break
+            if bool(torch.as_tensor(terminated).any() or torch.as_tensor(truncated).any()):
+                break
+    env.close()
+    return held, lost
+
+
 def main(args: Args) -> None:
-    if args.hold < 1 or args.envs < 1 or min(args.carry_steps, default=0) < 1:
-        raise SystemExit("error: --hold, --envs and every --carry-steps must be >= 1")
+    if args.hold < 1 or args.envs < 1 or args.off_steps < 1 or min(args.carry_steps, default=0) < 1:
+        raise SystemExit(
+            "error: --hold, --envs, --off-steps and every --carry-steps must be >= 1, got "
+            f"{args.hold}, {args.envs}, {args.off_steps}, {args.carry_steps}"
+        )
+    if args.sim_episodes < 0:
+        raise SystemExit(f"error: --sim-episodes must be >= 0, got {args.sim_episodes}")
     bad = [e for e in args.epsilons if not 0.0 <= e <= 1.0]
     if bad:
         raise SystemExit(f"error: every --epsilons value must be in [0, 1], got {bad}")
@@ -74,6 +123,12 @@ def main(args: Args) -> None:
             for s in args.carry_steps
         )
         print(f"{eps:7.3f}  " + "  ".join(f"{x:10.2f}" for x in shares))
+    if args.sim_episodes:
+        held, lost = held_after_off(args.sim_episodes, args.off_steps)
+        print(
+            f"HybridPut-v1 expert, suction off {args.off_steps} step(s) mid-carry, then on: "
+            f"still held {held}, lost {lost} (of {held + lost} episodes that carried)"
+        )
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 """benchmarks/exploration_drops.py: with runs of one step the share of dropped carries is the
 closed form 1 - (1 - eps / 2)^steps, no epsilon drops nothing, longer runs drop fewer (a held
-"on" run blocks new draws), and an epsilon outside [0, 1] is refused by value."""
+"on" run blocks new draws), an epsilon outside [0, 1] is refused by value, and in the
+simulator one "off" step mid-carry loses the target."""
 
 import pytest
 
@@ -26,3 +27,10 @@ def test_an_epsilon_outside_the_unit_range_is_refused() -> None:
     drops = load_benchmark("exploration_drops")
     with pytest.raises(SystemExit, match=r"\[2.0\]"):
         drops.main(drops.Args(epsilons=[0.1, 2.0]))
+
+
+def test_one_off_step_mid_carry_drops_the_target() -> None:
+    """The suction holds nothing through an "off": the expert's carried target is lost after
+    one step without it, so each exploratory "off" in a carry is a drop, not a blip."""
+    held, lost = load_benchmark("exploration_drops").held_after_off(episodes=2, off_steps=1)
+    assert lost >= 1 and held == 0
