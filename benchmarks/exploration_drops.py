@@ -5,9 +5,10 @@
 With suction, an exploratory "off" during a carry lets go of the target. This runs the Hybrid
 TD3 family's mode exploration (epsilon-greedy runs of 1..``--hold`` steps, as in training)
 with the policy's own mode on at the bound of its head (each other mode keeps
-``--min-mode-probability``, which the trainer samples from too), and prints, per epsilon, the share of envs that took at
-least one "off" within a carry of each length: the share of carries the exploration drops
-before the policy could release at the goal (docs/training.md, "discrete-epsilon-end").
+``--min-mode-probability``, which the trainer samples from too), and prints, per epsilon, the
+share of envs that took at least one "off" within a carry of each length: the share of
+carries the exploration drops before the policy could release at the goal (docs/training.md,
+"discrete-epsilon-end").
 
     python benchmarks/exploration_drops.py --sim-episodes 20
 

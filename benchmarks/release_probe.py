@@ -9,10 +9,10 @@ every let-go of an env without a goal region), let go in the region and left it 
 rolled out, or still moving at the time limit), and let go in the region and still in it but
 not resting upright (tipped over). For the episodes that let go it records, on the first step
 without the suction, the target's speed (and its horizontal and vertical parts), its height
-above the goal (its resting height) and its horizontal distance from the goal. An evaluation's stage funnel says how many episodes
-reached a stage; this says which of them fail after letting go, on which shapes, and whether
-the target was thrown (fast sideways), dropped (from high up) or set down (docs/benchmarks.md,
-"Put with a larger success bonus").
+above the goal (its resting height) and its horizontal distance from the goal. An
+evaluation's stage funnel says how many episodes reached a stage; this says which of them
+fail after letting go, on which shapes, and whether the target was thrown (fast sideways),
+dropped (from high up) or set down (docs/benchmarks.md, "Put with a larger success bonus").
 """
 
 from __future__ import annotations
@@ -93,8 +93,8 @@ def run_episode(env, agent, seed: int) -> dict:
             obs = step.obs
             if step.episodes:
                 episode = step.episodes[0]
-                still = infos.get("stage_still_in_region")  # Put's; Pick and Move have none
-                at_rest = still is not None and bool(np.asarray(still).reshape(-1)[0])
+                key = "stage_still_in_region"  # Put's; Pick and Move have none
+                at_rest = key in infos and bool(_scalar(infos, key)[0])
                 break
     let_go = release is not None
     kind = classify(episode.success, ever_attached, let_go, episode.stages, at_rest)
