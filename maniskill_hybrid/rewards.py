@@ -1,4 +1,4 @@
-"""The paper's reward: three stage rewards minus six penalties, divided by 10.
+"""The paper's reward: three stage rewards minus six penalties (and an opt-in seventh), over 10.
 
     R_t = (sum_i W_i r_i - sum_j W_j c_j + W_success * success) / scale
 
@@ -32,7 +32,11 @@ success pays the best level for a whole episode on top of its bonus (``success_w
 Penalties (``c``, each in [0, 1]): ``collision`` (arm with table/floor, itself, other objects),
 ``timeout`` (the last step of an episode that ran out), ``inclination`` (cup axis away from
 straight down), ``jerk`` (change of the continuous action), ``tilt`` (target rotated away from
-its initial upright) and ``workspace`` (tip or target outside the workspace box).
+its initial upright) and ``workspace`` (tip or target outside the workspace box). A seventh,
+``drop`` (weight 0 by default, an addition to the paper like ``success``), charges a let-go by
+the height the target's bottom is above the table on the step of the release
+(``drop_height``): Put's policies that drop their targets from a few centimetres lose the tall
+and round ones, which a set-down on the table puts.
 """
 
 from __future__ import annotations
@@ -43,7 +47,7 @@ from dataclasses import asdict, dataclass
 import torch
 
 STAGE_TERMS = ("approach", "transport", "velocity")
-PENALTY_TERMS = ("collision", "timeout", "inclination", "jerk", "tilt", "workspace")
+PENALTY_TERMS = ("collision", "timeout", "inclination", "jerk", "tilt", "workspace", "drop")
 REWARD_MODES = ("dense", "normalized_dense", "sparse", "none")
 REWARD_FORMS = ("progress", "level")
 """How ``approach`` and ``transport`` pay: ``progress`` = potential differences (paid once, given
@@ -70,6 +74,7 @@ class RewardWeights:
     jerk: float = 0.5
     tilt: float = 0.5
     workspace: float = 1.0
+    drop: float = 0.0
     success: float = 10.0
     scale: float = 10.0
 
@@ -202,6 +207,13 @@ def inclination(axis: torch.Tensor) -> torch.Tensor:
 def jerk(action: torch.Tensor, previous: torch.Tensor) -> torch.Tensor:
     """Mean squared change of the continuous action, scaled to [0, 1]."""
     return ((action - previous) ** 2).mean(dim=-1) / 4
+
+
+def drop_height(bottom_height: torch.Tensor, full: float = 0.1) -> torch.Tensor:
+    """[N] in [0, 1]: the target's bottom height above the table over ``full`` (0.1 m), clipped;
+    ``bottom_height`` is its centre's height less its half extent along z, as the scripted
+    expert measures it before it lets go (under 8 mm)."""
+    return (bottom_height / full).clamp(0.0, 1.0)
 
 
 def tilt(up: torch.Tensor, initial_up: torch.Tensor) -> torch.Tensor:

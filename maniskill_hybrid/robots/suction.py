@@ -75,6 +75,9 @@ class SuctionCup:
         """Pool index of the held object per env, -1 when nothing is held."""
         self.released = torch.zeros(n, dtype=torch.bool, device=dev)
         """True once an object has been let go in this episode."""
+        self.let_go = torch.zeros(n, dtype=torch.bool, device=dev)
+        """True where the last command let go of a held object: the step of a release, read by
+        the reward's ``drop`` term. Not part of the saved state (a restored state is no release)."""
         self.command = torch.zeros(n, device=dev)
         """The last suction command (0/1, or the raw value of a flat action)."""
         self.grasp_pose = torch.zeros((n, 7), device=dev)
@@ -94,6 +97,7 @@ class SuctionCup:
             self._remove_drive(i)
         self.held[env_idx] = -1
         self.released[env_idx] = False
+        self.let_go[env_idx] = False
         self.command[env_idx] = 0
         self.grasp_pose[env_idx] = torch.tensor(
             [0, 0, 0, 1, 0, 0, 0], dtype=torch.float32, device=self.grasp_pose.device
@@ -107,6 +111,7 @@ class SuctionCup:
         """
         self.command = command.to(self.command.dtype)
         release = ~on & self.attached
+        self.let_go = release
         if release.any():
             for i in torch.nonzero(release).flatten().tolist():
                 self._remove_drive(i)
@@ -244,6 +249,7 @@ class SuctionCup:
             env_idx = torch.arange(self.env.num_envs, device=self.held.device)
         for i in env_idx.tolist():
             self._remove_drive(i)
+        self.let_go[env_idx] = False
         for key, dst in (
             ("held", self.held),
             ("released", self.released),

@@ -470,6 +470,8 @@ class TaskCore:
             ),
             "tilt": rewards.tilt(up, self.initial_up),
             "workspace": (tip_out | object_out).float(),
+            "drop": self.suction.let_go.float()
+            * rewards.drop_height(obj[:, 2] - take(self.pool.half_extents, target)[:, 2]),
         }
         info = dict(
             success=success,

@@ -8,6 +8,7 @@ import torch
 
 from maniskill_hybrid import rewards
 from maniskill_hybrid.expert import ScriptedExpert
+from maniskill_hybrid.tasks.step_state import PREFIX as STATE
 
 ZERO = {"joint_vel": np.zeros(6, np.float32), "suction": 0}
 TERMS = rewards.STAGE_TERMS + rewards.PENALTY_TERMS
@@ -73,6 +74,31 @@ def test_dropping_the_target_gives_back_the_holding_credit(env_cache):
     assert float(info["reward_transport"][0]) == pytest.approx(-0.5, abs=0.05)
 
 
+def _bottom_height(env, info) -> float:
+    """The target's bottom above the table: its centre's height less its half extent along z."""
+    target = int(info[STATE + "target"][0])
+    half = env.unwrapped.pool.half_extents[0, target, 2]
+    return float(info[STATE + "obj"][0, 2] - half)
+
+
+def test_drop_charges_the_height_of_a_let_go_once(env_cache):
+    """The opt-in ``drop`` term is 0 while the target is held, the bottom's height over 0.1 m
+    on the step the suction lets go, and 0 again on the next step, whatever its weight."""
+    env = env_cache("HybridPick-v1")
+    expert, info = _expert_until_held(env, seed=1)
+    for _ in range(6):  # the expert lifts what it took
+        _, _, _, _, info = env.step(expert.act())
+        assert bool(info["is_grasped"][0]) and float(info["reward_drop"][0]) == 0.0
+    _, _, _, _, info = env.step(ZERO)
+    assert not bool(info["is_grasped"][0])
+    height = _bottom_height(env, info)
+    assert height > 0.01
+    expected = min(height / 0.1, 1.0)
+    assert float(info["reward_drop"][0]) == pytest.approx(expected, abs=1e-5)
+    _, _, _, _, info = env.step(ZERO)
+    assert float(info["reward_drop"][0]) == 0.0  # charged on the let-go's step only
+
+
 def test_put_keeps_the_credit_for_its_release_in_the_region(env_cache):
     env = env_cache("HybridPut-v1")
     expert, info = _expert_until_held(env, seed=1)
@@ -82,6 +108,7 @@ def test_put_keeps_the_credit_for_its_release_in_the_region(env_cache):
         if released_at is None and bool(info["stage_released_in_region"][0]):
             released_at = t
             assert float(info["reward_transport"][0]) > -0.1  # no drop penalty here
+            assert float(info["reward_drop"][0]) < 0.08  # the expert sets it down
         if bool(terminated[0] or truncated[0]):
             break
     assert released_at is not None and bool(info["success"][0])
