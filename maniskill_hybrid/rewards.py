@@ -1,4 +1,4 @@
-"""The paper's reward: three stage rewards minus six penalties (and an opt-in seventh), over 10.
+"""The paper's reward: three stage rewards minus six penalties (and two opt-in ones), over 10.
 
     R_t = (sum_i W_i r_i - sum_j W_j c_j + W_success * success) / scale
 
@@ -36,7 +36,10 @@ its initial upright) and ``workspace`` (tip or target outside the workspace box)
 ``drop`` (weight 0 by default, an addition to the paper like ``success``), charges a let-go by
 the height the target's bottom is above the table on the step of the release
 (``drop_height``): Put's policies that drop their targets from a few centimetres lose the tall
-and round ones, which a set-down on the table puts.
+and round ones, which a set-down on the table puts. An eighth, ``throw`` (weight 0 by default,
+also an addition), charges a let-go by the target's horizontal speed on that step
+(``throw_speed``): Put's policies that let go moving sideways slide their targets out of the
+goal region.
 """
 
 from __future__ import annotations
@@ -47,7 +50,16 @@ from dataclasses import asdict, dataclass
 import torch
 
 STAGE_TERMS = ("approach", "transport", "velocity")
-PENALTY_TERMS = ("collision", "timeout", "inclination", "jerk", "tilt", "workspace", "drop")
+PENALTY_TERMS = (
+    "collision",
+    "timeout",
+    "inclination",
+    "jerk",
+    "tilt",
+    "workspace",
+    "drop",
+    "throw",
+)
 REWARD_MODES = ("dense", "normalized_dense", "sparse", "none")
 REWARD_FORMS = ("progress", "level")
 """How ``approach`` and ``transport`` pay: ``progress`` = potential differences (paid once, given
@@ -75,6 +87,7 @@ class RewardWeights:
     tilt: float = 0.5
     workspace: float = 1.0
     drop: float = 0.0
+    throw: float = 0.0
     success: float = 10.0
     scale: float = 10.0
 
@@ -214,6 +227,13 @@ def drop_height(bottom_height: torch.Tensor, full: float = 0.1) -> torch.Tensor:
     ``bottom_height`` is its centre's height less its half extent along z, as the scripted
     expert measures it before it lets go (under 8 mm)."""
     return (bottom_height / full).clamp(0.0, 1.0)
+
+
+def throw_speed(velocity: torch.Tensor, full: float = 0.5) -> torch.Tensor:
+    """[N] in [0, 1]: the horizontal speed of ``velocity`` ([N, 3], m/s) over ``full`` (0.5 m/s),
+    clipped. Put's from-scratch policies whose targets left the goal region let go at about
+    0.5 m/s sideways, their successes at under 0.2 (docs/benchmarks.md)."""
+    return (torch.linalg.norm(velocity[:, :2], dim=-1) / full).clamp(0.0, 1.0)
 
 
 def tilt(up: torch.Tensor, initial_up: torch.Tensor) -> torch.Tensor:

@@ -472,6 +472,7 @@ class TaskCore:
             "workspace": (tip_out | object_out).float(),
             "drop": self.suction.let_go.float()
             * rewards.drop_height(obj[:, 2] - take(self.pool.half_extents, target)[:, 2]),
+            "throw": self.suction.let_go.float() * rewards.throw_speed(obj_vel),
         }
         info = dict(
             success=success,

@@ -99,6 +99,34 @@ def test_drop_charges_the_height_of_a_let_go_once(env_cache):
     assert float(info["reward_drop"][0]) == 0.0  # charged on the let-go's step only
 
 
+def test_throw_charges_the_horizontal_speed_of_a_let_go_once(env_cache):
+    """The opt-in ``throw`` term is 0 while the target is held, its horizontal speed over
+    0.5 m/s (clipped) on the step the suction lets go while the base turns, and 0 after."""
+    env = env_cache("HybridPick-v1")
+    expert, info = _expert_until_held(env, seed=1)
+    for _ in range(6):
+        _, _, _, _, info = env.step(expert.act())
+    swing = {"joint_vel": np.zeros(6, np.float32), "suction": 1}
+    swing["joint_vel"][0] = 1.0  # the base joint at full speed: the held target swings sideways
+    for _ in range(3):
+        _, _, _, _, info = env.step(swing)
+        assert bool(info["is_grasped"][0]) and float(info["reward_throw"][0]) == 0.0
+    _, _, _, _, info = env.step({**swing, "suction": 0})
+    assert not bool(info["is_grasped"][0])
+    velocity = np.asarray(info[STATE + "obj_vel"][0], np.float64)
+    horizontal = float(np.linalg.norm(velocity[:2]))
+    assert horizontal > 0.05  # it left the cup moving
+    expected = min(horizontal / 0.5, 1.0)
+    assert float(info["reward_throw"][0]) == pytest.approx(expected, abs=1e-4)
+    _, _, _, _, info = env.step(ZERO)
+    assert float(info["reward_throw"][0]) == 0.0
+
+
+def test_throw_speed_is_horizontal_and_clipped():
+    velocity = torch.tensor([[0.3, 0.4, -2.0], [0.0, 0.1, 0.0], [0.0, 0.0, 0.0]])
+    assert rewards.throw_speed(velocity).tolist() == pytest.approx([1.0, 0.2, 0.0])
+
+
 def test_put_keeps_the_credit_for_its_release_in_the_region(env_cache):
     env = env_cache("HybridPut-v1")
     expert, info = _expert_until_held(env, seed=1)
