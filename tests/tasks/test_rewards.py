@@ -137,6 +137,7 @@ def test_put_keeps_the_credit_for_its_release_in_the_region(env_cache):
             released_at = t
             assert float(info["reward_transport"][0]) > -0.1  # no drop penalty here
             assert float(info["reward_drop"][0]) < 0.08  # the expert sets it down
+            assert float(info["reward_throw"][0]) < 0.3  # at under 0.15 m/s sideways
         if bool(terminated[0] or truncated[0]):
             break
     assert released_at is not None and bool(info["success"][0])
