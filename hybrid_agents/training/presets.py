@@ -5,8 +5,8 @@ env step, learning rates 1e-3). Pick, Move and Put learn with others (docs/bench
 "Multi-stage tasks"): half an update per env step, learning rates 3e-4, LayerNorm critics,
 exploratory modes held for 1..10 steps (1..50 more once an exploratory suction-on attaches),
 the mode head kept out of saturation (`logit_saturation_penalty`), for Pick a wider, correlated
-continuous exploration noise,
-the level reward form (for Put with a larger success bonus), and contacts penalised instead of ending the episode (ending it made a
+continuous exploration noise (for Put falling to the narrow one),
+the level reward form (for Put with a larger success bonus and a charge on high let-gos), and contacts penalised instead of ending the episode (ending it made a
 crash the cheapest early return, the "crash attractor").
 
 `task_defaults(env_id)` is the config the trainer starts from for an env id (`--preset task`,
@@ -60,19 +60,34 @@ AR(1) correlation 0.9). With 0.1 and independent draws the deterministic policy 
 stops a few centimetres short of its target and never learns the attach (0% and 41% at 500k
 on seeds 1-2 of an AVX-512 machine, where the same settings gave 93-100% on four seeds of an
 AVX2 one); the wide noise carries those seeds past it (docs/benchmarks.md, "Pick on the
-AVX-512 machine"). Move and Put keep 0.1: Put with the wide noise did worse, Move is unmeasured
-with it."""
+AVX-512 machine"). Move keeps 0.1 (unmeasured with the wide noise); Put takes it falling."""
 
 PUT: dict[str, Any] = {
     **MULTI_STAGE,
     "env_kwargs": {
         **MULTI_STAGE["env_kwargs"],
-        "reward_weights": {**MULTI_STAGE["env_kwargs"]["reward_weights"], "success": 150},
+        "reward_weights": {
+            **MULTI_STAGE["env_kwargs"]["reward_weights"],
+            "success": 150,
+            "drop": 20,
+        },
+    },
+    "algo": {
+        **MULTI_STAGE["algo"],
+        "exploration_noise": 0.3,
+        "exploration_noise_correlation": 0.9,
+        "exploration_noise_end": 0.1,
+        "exploration_noise_decay_updates": 100_000,
     },
 }
-"""Put: Pick's settings with a larger success bonus. Put succeeds only after a release, and with
-the level form's bonus (31 a success after scaling) holding the target over the goal for ever
-(0.3 a step, 30 discounted) was worth nearly as much, so the policy held; 150 makes it 45."""
+"""Put: Pick's settings with a larger success bonus, a charge on high let-gos and Pick's wide
+noise falling to the narrow one. Put succeeds only after a release, and with the level form's
+bonus (31 a success after scaling) holding the target over the goal for ever (0.3 a step, 30
+discounted) was worth nearly as much, so the policy held; 150 makes it 45. The `drop` term (2.0
+after scaling for a let-go 10 cm up) took policies that dropped their targets from a few
+centimetres to setting them down; the wide noise finds the targets, its fall to 0.1 over the
+first 100k updates leaves the release to a narrow one (docs/benchmarks.md, "The drop penalty
+with the falling noise")."""
 
 TASK_PRESETS: dict[str, dict[str, Any]] = {
     "HybridPick-v1": PICK,

@@ -38,9 +38,13 @@ def without_preset_tag(config: TrainConfig) -> dict:
     return data
 
 
-# The Put runs of docs/benchmarks.md ("Put with a larger success bonus"): Pick's command with
-# the success weight raised, every reward weight spelled out (the dict replaces the preset's).
-MEASURED_PUT = MEASURED_PICK.replace('"jerk": 5}', '"jerk": 5, "success": 150}')
+# The Put runs of docs/benchmarks.md ("The drop penalty with the falling noise"): Pick's command with
+# the success and drop weights set, every reward weight spelled out (the dict replaces the
+# preset's), and the wide noise falling to the narrow one.
+MEASURED_PUT = MEASURED_PICK.replace('"jerk": 5}', '"jerk": 5, "success": 150, "drop": 20}') + (
+    " --algo.exploration-noise 0.3 --algo.exploration-noise-correlation 0.9"
+    " --algo.exploration-noise-end 0.1 --algo.exploration-noise-decay-updates 100000"
+)
 assert MEASURED_PUT != MEASURED_PICK
 
 # Move keeps the command above; Pick adds the wide correlated noise of "Pick on the AVX-512
