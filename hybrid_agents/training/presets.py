@@ -86,8 +86,9 @@ bonus (31 a success after scaling) holding the target over the goal for ever (0.
 discounted) was worth nearly as much, so the policy held; 150 makes it 45. The `drop` term (2.0
 after scaling for a let-go 10 cm up) took policies that dropped their targets from a few
 centimetres to setting them down; the wide noise finds the targets, its fall to 0.1 over the
-first 100k updates leaves the release to a narrow one (docs/benchmarks.md, "The drop penalty
-with the falling noise")."""
+first 100k updates leaves the release to a narrow one. 78.0% on the train split and 82.5% on
+unseen over seeds 1-4 at 500k, against 64.5 / 70.5% with the bonus alone (docs/benchmarks.md,
+"The drop penalty with the falling noise", "... on fresh seeds 3 and 4, 500k")."""
 
 TASK_PRESETS: dict[str, dict[str, Any]] = {
     "HybridPick-v1": PICK,
