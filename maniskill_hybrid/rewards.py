@@ -231,8 +231,8 @@ def drop_height(bottom_height: torch.Tensor, full: float = 0.1) -> torch.Tensor:
 
 def throw_speed(velocity: torch.Tensor, full: float = 0.5) -> torch.Tensor:
     """[N] in [0, 1]: the horizontal speed of ``velocity`` ([N, 3], m/s) over ``full`` (0.5 m/s),
-    clipped. Put's from-scratch policies whose targets left the goal region let go at about
-    0.5 m/s sideways, their successes at under 0.2 (docs/benchmarks.md)."""
+    clipped. Put's from-scratch policies whose targets left the goal region let go at 0.21-0.50
+    m/s sideways (per-seed medians), their successes at 0.12-0.19 (docs/benchmarks.md)."""
     return (torch.linalg.norm(velocity[:, :2], dim=-1) / full).clamp(0.0, 1.0)
 
 
