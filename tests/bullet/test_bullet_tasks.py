@@ -140,8 +140,12 @@ def test_suction_attaches_and_releases(bullet_envs):
     dof = base.agent.dof
     _, _, _, _, info = env.step({"joint_vel": np.zeros(dof, np.float32), "suction": 0})
     assert not info["is_grasped"]
+    # The let-go's step reports the opt-in drop and throw terms, as on SAPIEN; then nothing.
+    assert float(info["reward_drop"]) > 0.05  # let go over a centimetre up
+    assert 0.0 <= float(info["reward_throw"]) <= 1.0
     for _ in range(10):
         _, _, _, _, info = env.step({"joint_vel": np.zeros(dof, np.float32), "suction": 0})
+        assert float(info["reward_drop"]) == 0.0 and float(info["reward_throw"]) == 0.0
     dropped = float(base.pool.raw_pose_of(base.pool.chosen[:, 0])[0, 2])
     assert dropped < lifted - 0.01  # let go, it falls
     assert bool(base.suction.released[0])
