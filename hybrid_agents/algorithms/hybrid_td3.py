@@ -20,7 +20,6 @@ this file (optimisers, delays, Polyak averaging, checkpoints) is shared by them.
 from __future__ import annotations
 
 import copy
-import math
 from dataclasses import replace
 from typing import Any, ClassVar
 
@@ -28,6 +27,7 @@ import torch
 from torch.nn import functional as F
 
 from hybrid_agents.algorithms.common import AlgorithmConfig, linear_schedule
+from hybrid_agents.algorithms.exploration import ContinuousNoise
 from hybrid_agents.algorithms.networks import CriticEnsemble, HybridActor, logit_bound
 from hybrid_agents.envs.spaces import HybridActionSpec
 from hybrid_agents.training.buffer import ReplayBufferSamples
@@ -95,8 +95,8 @@ class HybridTD3:
         """Which envs took an exploratory held mode at the last act() (for extend_holds)."""
         self._flag: torch.Tensor | None = None
         """The extension flag of each env at the last extend_holds() (its rising edge counts)."""
-        self._noise: torch.Tensor | None = None
-        """The correlated exploration noise of each env (exploration_noise_correlation > 0)."""
+        self.noise = ContinuousNoise(self.config, self.generator, self.device)
+        """The continuous exploration noise (its schedule, and its AR(1) state when correlated)."""
 
     # -- acting ---------------------------------------------------------------------------
 
@@ -112,28 +112,15 @@ class HybridTD3:
         return a_d, (a_c + self._exploration_noise(a_c.shape)).clamp(-1.0, 1.0)
 
     def _exploration_noise(self, shape: torch.Size) -> torch.Tensor:
-        """N(0, sigma^2) per step, or with exploration_noise_correlation rho > 0 an AR(1) process
-        per env, e_t = rho e_(t-1) + sqrt(1 - rho^2) N(0, sigma^2) (a discretised
-        Ornstein-Uhlenbeck process with the same stationary std), so joint-velocity noise moves
-        the arm away from where a frozen policy keeps it instead of averaging out."""
-        white = self._randn(shape) * self.exploration_std()
-        rho = self.config.exploration_noise_correlation
-        if rho <= 0.0:
-            return white
-        if self._noise is None or self._noise.shape != white.shape:
-            self._noise = white  # start from the stationary law
-        else:
-            self._noise = rho * self._noise + math.sqrt(1.0 - rho * rho) * white
-        return self._noise
+        """N(0, sigma^2) per step, or correlated (`exploration.ContinuousNoise`), so that
+        joint-velocity noise moves the arm away from where a frozen policy keeps it instead of
+        averaging out."""
+        return self.noise.sample(shape, self.num_updates)
 
     def exploration_std(self) -> float:
         """The std of the continuous exploration noise at the current update count: the
         constant exploration_noise, or its linear fall to exploration_noise_end."""
-        c = self.config
-        return linear_schedule(
-            c.exploration_noise, c.exploration_noise_end, c.exploration_noise_decay_updates,
-            self.num_updates,
-        )  # fmt: skip
+        return self.noise.std(self.num_updates)
 
     def mode_epsilon(self) -> float:
         """The epsilon of the exploration over modes at the current update count: the
@@ -302,7 +289,7 @@ class HybridTD3:
                 if self._held_steps is not None
                 else {}
             ),
-            **({"exploration_noise": self._noise} if self._noise is not None else {}),
+            **self.noise.state_dict(),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -320,8 +307,7 @@ class HybridTD3:
         if "held_steps" in state:
             self._held_steps = state["held_steps"].to(self.device)
             self._held_mode = state["held_mode"].to(self.device)
-        if "exploration_noise" in state:
-            self._noise = state["exploration_noise"].to(self.device)
+        self.noise.load_state_dict(state)
         # The config, not the saved optimiser state, decides the learning rates of a resumed run.
         for optimizer, lr in (
             (self.actor_optimizer, self.config.actor_lr),

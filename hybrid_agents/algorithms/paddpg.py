@@ -13,7 +13,7 @@ demonstration. So the critic is fitted at the scores the actor's gradient is tak
 Bounds: with `inverting_gradients` both outputs are linear and the actor gradient is
 inverted at +-1 on the scores and on the parameters (see `pamdp`); without, a tanh bounds
 them. Acting: epsilon-greedy over argmax_k d_k(s) (the `pdqn` schedule), a_c = x(s) +
-N(0, sigma^2). Actor and critic are updated every step, then Polyak-averaged.
+N(0, sigma^2) as in Hybrid TD3 (`exploration.ContinuousNoise`). Actor and critic are updated every step, then Polyak-averaged.
 
 Departures from the public reference code (cycraig/MP-DQN agents/paddpg.py):
 - Exploring: epsilon-greedy modes per gradient update and Gaussian parameter noise (there:
@@ -35,6 +35,7 @@ import torch
 from torch.nn import functional as F
 
 from hybrid_agents.algorithms.common import AlgorithmConfig
+from hybrid_agents.algorithms.exploration import ContinuousNoise
 from hybrid_agents.algorithms.hybrid_td3 import make_adam
 from hybrid_agents.algorithms.networks import mlp
 from hybrid_agents.algorithms.pamdp import (
@@ -96,6 +97,7 @@ class PADDPG(ParameterizedActorCritic):
         self.actor_optimizer = make_adam(self.actor.parameters(), config.actor_lr)
         self.critic_optimizer = make_adam(self.critic.parameters(), config.critic_lr)
         self.num_updates = 0
+        self.noise = ContinuousNoise(self.config, self.generator, self.device)
 
     def _split(self, out: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Actor output [B, K + C] -> (scores [B, K], parameters [B, C])."""

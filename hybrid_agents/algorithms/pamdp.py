@@ -24,6 +24,7 @@ import torch
 from torch import nn
 
 from hybrid_agents.algorithms.common import AlgorithmConfig, linear_schedule
+from hybrid_agents.algorithms.exploration import ContinuousNoise
 from hybrid_agents.algorithms.networks import mlp
 
 
@@ -48,14 +49,14 @@ def explore(
     greedy: torch.Tensor,
     params: torch.Tensor,
     epsilon: float,
-    noise_std: float,
     num_modes: int,
-    generator: torch.Generator,
+    noise: ContinuousNoise,
+    num_updates: int,
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """(epsilon-greedy modes [N], parameters [N, C] + N(0, noise_std^2) clamped to [-1, 1])."""
-    a_d = epsilon_greedy(greedy, epsilon, num_modes, generator)
-    noise = torch.randn(params.shape, generator=generator, device=params.device)
-    return a_d, (params + noise_std * noise).clamp(-1.0, 1.0)
+    """(epsilon-greedy modes [N], parameters [N, C] + the exploration noise, clamped to [-1, 1]).
+    The modes are drawn first, then the noise, from the noise's generator."""
+    a_d = epsilon_greedy(greedy, epsilon, num_modes, noise.generator)
+    return a_d, (params + noise.sample(params.shape, num_updates)).clamp(-1.0, 1.0)
 
 
 def invert_gradients(
@@ -144,17 +145,24 @@ def critic_then_actor_update(
         "losses/q_mean": q.mean(),
         "losses/target_mean": y.mean(),
     }
+    if algo.config.exploration_noise_end is not None:  # the std of the time, as Hybrid TD3 logs it
+        stats["exploration/noise_std"] = torch.tensor(algo.noise.std(algo.num_updates))
     return {name: float(value.detach()) for name, value in stats.items()} | {
         "losses/epsilon": algo.epsilon
     }
 
 
 def algorithm_state(algo: Any, names: Sequence[str]) -> dict[str, Any]:
-    """The named networks and optimisers of `algo`, its noise generator and update count."""
-    return {name: getattr(algo, name).state_dict() for name in names} | {
-        "generator": algo.generator.get_state(),
-        "num_updates": algo.num_updates,
-    }
+    """The named networks and optimisers of `algo`, its noise generator and update count,
+    and the state of its exploration noise (`algo.noise`)."""
+    return (
+        {name: getattr(algo, name).state_dict() for name in names}
+        | algo.noise.state_dict()
+        | {
+            "generator": algo.generator.get_state(),
+            "num_updates": algo.num_updates,
+        }
+    )
 
 
 def load_algorithm_state(
@@ -166,6 +174,7 @@ def load_algorithm_state(
         getattr(algo, name).load_state_dict(state[name])
     algo.generator.set_state(state["generator"].cpu())
     algo.num_updates = int(state["num_updates"])
+    algo.noise.load_state_dict(state)
     for name, lr in learning_rates.items():
         for group in getattr(algo, name).param_groups:
             group["lr"] = lr
@@ -175,7 +184,8 @@ class ParameterizedActorCritic:
     """What P-DQN and PA-DDPG share beyond their update: the epsilon schedule, exploring
     around a greedy action, `torch.compile`, and the checkpoint state. A subclass names its
     networks in `networks` and its optimisers in `optimizers`, each with the config field of
-    its learning rate; `config`, `spec`, `generator` and `num_updates` are set by its init."""
+    its learning rate; `config`, `spec`, `generator`, `num_updates` and `noise` (an
+    `exploration.ContinuousNoise`) are set by its init."""
 
     networks: ClassVar[tuple[str, ...]]
     optimizers: ClassVar[dict[str, str]]
@@ -190,12 +200,7 @@ class ParameterizedActorCritic:
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Epsilon-greedy modes around `greedy`, `params` + Gaussian noise (clamped)."""
         return explore(
-            greedy,
-            params,
-            self.epsilon,
-            self.config.exploration_noise,
-            self.spec.num_modes,
-            self.generator,
+            greedy, params, self.epsilon, self.spec.num_modes, self.noise, self.num_updates
         )
 
     def compile(self) -> None:

@@ -6,7 +6,8 @@ Q target:        y = r + gamma (1 - terminated) max_k Q'(s', k, x'(s'))
 Q loss:          (Q(s, a_d, a_c) - y)^2 on replayed (s, a_d, a_c)
 Parameter actor: L = -E_s[ sum_k Q(s, k, x(s)) ]   (the Q-network held fixed)
 Acting: a_d = argmax_k Q(s, k, x(s)), epsilon-greedy with epsilon falling linearly from
-epsilon_start to epsilon_end over epsilon_decay_updates updates; a_c = x(s) + N(0, sigma^2).
+epsilon_start to epsilon_end over epsilon_decay_updates updates; a_c = x(s) + N(0, sigma^2),
+sigma and its correlation over steps as Hybrid TD3's (`exploration.ContinuousNoise`).
 Bounds: with `inverting_gradients` the actor's output is linear and the actor gradient is
 inverted at +-1 (Hausknecht & Stone 2016; see `pamdp`); without, a tanh bounds it. Both
 networks are updated every step, then Polyak-averaged into their targets.
@@ -38,6 +39,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from hybrid_agents.algorithms.common import AlgorithmConfig
+from hybrid_agents.algorithms.exploration import ContinuousNoise
 from hybrid_agents.algorithms.hybrid_td3 import make_adam
 from hybrid_agents.algorithms.networks import mlp
 from hybrid_agents.algorithms.pamdp import (
@@ -96,6 +98,7 @@ class PDQN(ParameterizedActorCritic):
         self.actor_optimizer = make_adam(self.actor.parameters(), config.actor_lr)
         self.q_optimizer = make_adam(self.q_network.parameters(), config.critic_lr)
         self.num_updates = 0
+        self.noise = ContinuousNoise(self.config, self.generator, self.device)
 
     @torch.no_grad()
     def act(

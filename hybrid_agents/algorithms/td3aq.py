@@ -10,7 +10,8 @@ Actor loss: L = -E_s[ max_k Q_1(s, mu(s), k) ], every `policy_delay` (2) critic 
 the Polyak updates of the targets, as in TD3 (`hybrid_td3` supplies the rest).
 Exploration over modes: epsilon falls linearly from epsilon_start to epsilon_end > 0 over
 epsilon_decay_updates updates and stays there, so no mode stops being tried; a_c = mu(s) plus
-Gaussian noise. The actor's mode head (HybridActor) is unused: the critic chooses the mode.
+Hybrid TD3's exploration noise (`exploration.ContinuousNoise`: its schedule and correlation).
+The actor's mode head (HybridActor) is unused: the critic chooses the mode.
 
 Departures from the public code (xujinming01/TD3AQ, agents/td3aq.py), which are defects or
 settings there, not the method: it drops the terminal mask from the target; it multiplies the
@@ -40,10 +41,7 @@ def greedy_mode_act(
     greedy = algo.critic.all_modes(obs, mu)[0].argmax(-1)
     if deterministic:
         return greedy, mu
-    return explore(
-        greedy, mu, algo.epsilon, algo.config.exploration_noise, algo.spec.num_modes,
-        algo.generator,
-    )  # fmt: skip
+    return explore(greedy, mu, algo.epsilon, algo.spec.num_modes, algo.noise, algo.num_updates)
 
 
 def min_of_max_target_value(algo: HybridTD3, next_obs: torch.Tensor) -> torch.Tensor:

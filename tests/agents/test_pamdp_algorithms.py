@@ -321,6 +321,17 @@ def test_epsilon_schedule_falls_linearly_to_its_floor() -> None:
     np.testing.assert_allclose(logged, [0.775, 0.55, 0.325, 0.1, 0.1, 0.1])
 
 
+@pytest.mark.parametrize("cls", [PDQN, PADDPG])
+def test_updates_log_the_falling_noise_std(cls: type) -> None:
+    """With exploration_noise_end set, each update logs the std of the time, as Hybrid TD3's do."""
+    fall = dict(exploration_noise=0.3, exploration_noise_end=0.1, exploration_noise_decay_updates=4)
+    algo = make_algorithm(cls, SPACES["K2_dict"], **fall)
+    batch = make_batch(algo.spec)
+    logged = [algo.update(batch)["exploration/noise_std"] for _ in range(5)]
+    np.testing.assert_allclose(logged, [0.25, 0.2, 0.15, 0.1, 0.1], rtol=1e-6)
+    assert "exploration/noise_std" not in make_algorithm(cls, SPACES["K2_dict"]).update(batch)
+
+
 @pytest.mark.parametrize("cls", [PDQN, MPDQN, PADDPG])
 def test_exploration_is_epsilon_greedy_with_parameter_noise(cls: type) -> None:
     obs = torch.randn(3000, OBS_DIM)
