@@ -88,7 +88,8 @@ after scaling for a let-go 10 cm up) took policies that dropped their targets fr
 centimetres to setting them down; the wide noise finds the targets, its fall to 0.1 over the
 first 100k updates leaves the release to a narrow one. 78.0% on the train split and 82.5% on
 unseen over seeds 1-4 at 500k, against 64.5 / 70.5% with the bonus alone (docs/benchmarks.md,
-"The drop penalty with the falling noise", "... on fresh seeds 3 and 4, 500k")."""
+"The drop penalty with the falling noise", "... on fresh seeds 3 and 4, 500k"); 75.25 / 80.25%
+over seeds 1-4 all on one (AVX-512) machine ("The preset on the AVX-512 machine, ...")."""
 
 TASK_PRESETS: dict[str, dict[str, Any]] = {
     "HybridPick-v1": PICK,
