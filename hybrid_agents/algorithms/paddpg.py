@@ -13,7 +13,8 @@ demonstration. So the critic is fitted at the scores the actor's gradient is tak
 Bounds: with `inverting_gradients` both outputs are linear and the actor gradient is
 inverted at +-1 on the scores and on the parameters (see `pamdp`); without, a tanh bounds
 them. Acting: epsilon-greedy over argmax_k d_k(s) (the `pdqn` schedule), a_c = x(s) +
-N(0, sigma^2) as in Hybrid TD3 (`exploration.ContinuousNoise`). Actor and critic are updated every step, then Polyak-averaged.
+N(0, sigma^2) as in Hybrid TD3 (`exploration.ContinuousNoise`). Actor and critic are updated
+every step, then Polyak-averaged.
 
 Departures from the public reference code (cycraig/MP-DQN agents/paddpg.py):
 - Exploring: epsilon-greedy modes per gradient update and Gaussian parameter noise (there:

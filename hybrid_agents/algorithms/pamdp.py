@@ -145,11 +145,11 @@ def critic_then_actor_update(
         "losses/q_mean": q.mean(),
         "losses/target_mean": y.mean(),
     }
+    logged = {name: float(value.detach()) for name, value in stats.items()}
+    logged["losses/epsilon"] = algo.epsilon
     if algo.config.exploration_noise_end is not None:  # the std of the time, as Hybrid TD3 logs it
-        stats["exploration/noise_std"] = torch.tensor(algo.noise.std(algo.num_updates))
-    return {name: float(value.detach()) for name, value in stats.items()} | {
-        "losses/epsilon": algo.epsilon
-    }
+        logged["exploration/noise_std"] = algo.noise.std(algo.num_updates)
+    return logged
 
 
 def algorithm_state(algo: Any, names: Sequence[str]) -> dict[str, Any]:
